@@ -10,13 +10,15 @@ golden files under ``tests/golden/`` are made from it (``python -m tests.regen_g
 from __future__ import annotations
 
 import functools
+import math
 
 import numpy as np
+from hypothesis import strategies as st
 
 from quadc.configurations import standard_posture
 from quadc.ik import solve_legs
 from quadc.robot import Robot, pitch_quat, quat_to_matrix
-from quadc.trajectory import TableMeta, Trajectory
+from quadc.trajectory import CONFIG_LABELS, GAITS, TIME_TOLERANCE, TableMeta, Trajectory
 
 
 @functools.cache
@@ -79,4 +81,105 @@ def body_shift_table(
     )
 
 
-__all__ = ["body_shift_table", "packaged_robot"]
+#: Floats that printing and parsing get wrong first: subnormals, signed zero, values with no
+#: short decimal form, extremes.
+AWKWARD_FLOATS = (
+    0.0,
+    -0.0,
+    1e-300,
+    -1e-300,
+    5e-324,
+    2.2250738585072014e-308,
+    0.1 + 0.2,
+    1.0 / 3.0,
+    math.pi,
+    -math.e,
+    1e300,
+    -1.7976931348623157e308,
+    123456789.12345679,
+)
+
+
+def finite_floats() -> st.SearchStrategy[float]:
+    """Any finite double, with the awkward ones drawn often."""
+    return st.one_of(
+        st.sampled_from(AWKWARD_FLOATS),
+        st.floats(allow_nan=False, allow_infinity=False),
+    )
+
+
+@st.composite
+def unit_quaternions(draw: st.DrawFn) -> list[float]:
+    """Unit quaternions x, y, z, w, including signed zeros and exact axes."""
+    exact = draw(st.booleans())
+    if exact:
+        axis = draw(st.integers(0, 3))
+        sign = draw(st.sampled_from([1.0, -1.0]))
+        q = [draw(st.sampled_from([0.0, -0.0])) for _ in range(4)]
+        q[axis] = sign
+        return q
+    raw = draw(st.lists(st.floats(-1.0, 1.0), min_size=4, max_size=4))
+    norm = math.sqrt(sum(v * v for v in raw))
+    if norm < 0.1:
+        raw, norm = [0.0, 0.0, 0.0, 1.0], 1.0
+    return [v / norm for v in raw]
+
+
+@st.composite
+def trajectories(draw: st.DrawFn, urdf_sha256: str | None = None) -> Trajectory:
+    """Small valid Trajectories with arbitrary finite values (not physically meaningful).
+
+    Args:
+        urdf_sha256: the tables' robot hash (the packaged robot's when None), so that they can
+            be written to MCAP with that robot.
+    """
+    n = draw(st.integers(2, 6))
+    rate = draw(st.sampled_from([1, 3, 10, 30, 100, 333, 1000]))
+    time = np.arange(n, dtype=np.float64) / rate
+    if draw(st.booleans()):  # off the grid, within the tolerance: kept bit for bit
+        jitter = draw(
+            st.lists(
+                st.floats(-0.5 * TIME_TOLERANCE, 0.5 * TIME_TOLERANCE),
+                min_size=n - 1,
+                max_size=n - 1,
+            )
+        )
+        time[1:] += np.asarray(jitter)
+    values = st.lists(finite_floats(), min_size=n * 15, max_size=n * 15)
+    floats = np.asarray(draw(values), dtype=np.float64).reshape(n, 15)
+    mission = draw(
+        st.text(
+            st.characters(codec="utf-8", categories=("L", "N", "P", "S", "Zs")),
+            min_size=1,
+            max_size=12,
+        ).filter(lambda s: s == s.strip() and s.isprintable())
+    )
+    meta = TableMeta(
+        mission=mission,
+        robot="thu_quad2",
+        urdf_sha256=urdf_sha256 or packaged_robot().urdf_sha256,
+        rate_hz=rate,
+    )
+    return Trajectory(
+        time=time,
+        base_position=floats[:, :3],
+        base_quat=[draw(unit_quaternions()) for _ in range(n)],
+        joints=floats[:, 3:],
+        contacts=draw(
+            st.lists(st.lists(st.booleans(), min_size=4, max_size=4), min_size=n, max_size=n)
+        ),
+        body_contact=draw(st.lists(st.booleans(), min_size=n, max_size=n)),
+        configuration=draw(st.lists(st.sampled_from(CONFIG_LABELS), min_size=n, max_size=n)),
+        gait=draw(st.lists(st.sampled_from(GAITS), min_size=n, max_size=n)),
+        meta=meta,
+    )
+
+
+__all__ = [
+    "AWKWARD_FLOATS",
+    "body_shift_table",
+    "finite_floats",
+    "packaged_robot",
+    "trajectories",
+    "unit_quaternions",
+]

@@ -456,7 +456,10 @@ def mcap_bytes(traj: Trajectory, robot: Robot) -> bytes:
         )
     stamps = sample_stamps_ns(traj)
     transforms = _link_transforms(robot, traj.joints)
-    velocity = np.gradient(traj.joints, traj.dt, axis=0)
+    # Joint angles near the float range make differences overflow to Inf: a meaningless table
+    # the checker refuses, not a reason to stop writing it.
+    with np.errstate(over="ignore", invalid="ignore"):
+        velocity = np.gradient(traj.joints, traj.dt, axis=0)
     command_velocity = velocity.copy()
     command_velocity[0] = 0.0
     command_velocity[-1] = 0.0

@@ -1,0 +1,155 @@
+"""The ``quadc`` command line: a thin layer that parses, calls the library, prints and exits.
+
+Exit codes (DESIGN §5): 0 success; 1 infeasible work or a failed check or simulation; 2 bad
+input; 3 internal error. Library errors are :class:`~quadc.exceptions.QuadcError`; they are
+turned into one line on stderr here and nowhere else. Human output is printed with rich;
+``--json`` prints one JSON document on stdout.
+"""
+
+from __future__ import annotations
+
+import functools
+import json
+import sys
+import traceback
+from collections.abc import Callable
+from typing import Any, TypeVar
+
+import click
+from rich.console import Console
+
+from quadc import __version__
+from quadc.exceptions import QuadcError
+
+F = TypeVar("F", bound=Callable[..., Any])
+
+#: Human-readable output; data goes to stdout, diagnostics to stderr.
+out = Console(highlight=False, soft_wrap=True)
+err = Console(stderr=True, highlight=False, soft_wrap=True)
+
+
+class CliError(click.ClickException):
+    """A library error at the command-line boundary, with its exit code."""
+
+    def __init__(self, error: QuadcError) -> None:
+        super().__init__(error.message)
+        self.exit_code = error.exit_code
+
+    def show(self, file: Any = None) -> None:
+        click.echo(f"error: {self.message}", err=True)
+
+
+class Failed(click.ClickException):
+    """The work was done and its verdict is negative (a check or simulation failed): exit 1."""
+
+    exit_code = 1
+
+    def show(self, file: Any = None) -> None:
+        if self.message:
+            click.echo(f"error: {self.message}", err=True)
+
+
+def library_errors(func: F) -> F:
+    """Turn QuadcError into CliError; anything unexpected into exit 3 with a short report."""
+
+    @functools.wraps(func)
+    def wrapper(*args: Any, **kwargs: Any) -> Any:
+        try:
+            return func(*args, **kwargs)
+        except QuadcError as error:
+            raise CliError(error) from error
+        except (click.ClickException, click.exceptions.Exit, click.Abort):
+            raise
+        except Exception as error:  # an internal error: exit 3, never a bare traceback
+            trace = "".join(traceback.format_exception(error)[-3:])
+            click.echo(f"internal error: {type(error).__name__}: {error}\n{trace}", err=True)
+            sys.exit(3)
+
+    return wrapper  # type: ignore[return-value]
+
+
+def print_json(document: Any) -> None:
+    """Print one JSON document on stdout."""
+    click.echo(json.dumps(document, indent=2, sort_keys=False, allow_nan=False))
+
+
+json_option = click.option("--json", "as_json", is_flag=True, help="Print one JSON document.")
+overwrite_option = click.option(
+    "--overwrite", is_flag=True, help="Replace existing output files."
+)
+
+
+@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+@click.version_option(__version__, prog_name="quadc")
+def main() -> None:
+    """quadc: offline motion compiler for the THU-QUAD II quadruped."""
+
+
+# ---- commands ---------------------------------------------------------------------------
+# Each command is one function below; the library does the work.
+
+
+@main.command()
+@click.option("--robot", "urdf", type=click.Path(dir_okay=False), default=None,
+              help="URDF to describe (default: the packaged THU-QUAD II).")
+@json_option
+@library_errors
+def info(urdf: str | None, as_json: bool) -> None:
+    """Describe the robot and its five configurations."""
+    from quadc.info import describe, render
+
+    document = describe(urdf)
+    if as_json:
+        print_json(document)
+    else:
+        render(document, out)
+
+
+@main.command()
+@click.argument("table", type=click.Path(dir_okay=False))
+@click.option(
+    "--to", "fmt", type=click.Choice(["csv", "mcap"]), required=True, help="Output format."
+)
+@click.option(
+    "-o", "--output", type=click.Path(dir_okay=False), required=True, help="Output file."
+)
+@click.option("--robot", "urdf", type=click.Path(dir_okay=False), default=None,
+              help="URDF the table was made for (default: the packaged THU-QUAD II).")
+@overwrite_option
+@library_errors
+def export(table: str, fmt: str, output: str, urdf: str | None, overwrite: bool) -> None:
+    """Convert TABLE (.csv or .mcap) to CSV or MCAP, exactly: CSV → MCAP → CSV is identical."""
+    from pathlib import Path
+
+    from quadc.exceptions import InputError
+    from quadc.io.files import refuse_existing
+    from quadc.trajectory import read_table
+
+    suffix = Path(output).suffix.lower()
+    if suffix in (".csv", ".mcap") and suffix != f".{fmt}":
+        raise InputError(f"{output}: the name says {suffix[1:]} but --to is {fmt}")
+    refuse_existing([output], overwrite)
+    traj = read_table(table)
+    if fmt == "mcap" or urdf is not None:
+        from quadc.robot import Robot
+
+        robot = Robot(urdf)
+        if robot.urdf_sha256 != traj.meta.urdf_sha256:
+            raise InputError(
+                f"{table}: the table was made for robot {traj.meta.robot} with "
+                f"urdf_sha256={traj.meta.urdf_sha256}, but {robot.urdf_path} has "
+                f"urdf_sha256={robot.urdf_sha256}; pass --robot URDF with the table's robot"
+            )
+    if fmt == "mcap":
+        from quadc.io.mcap import write_mcap
+
+        write_mcap(traj, robot, output, overwrite=overwrite)
+    else:
+        from quadc.io.csv import write_csv
+
+        write_csv(traj, output, overwrite=overwrite)
+    err.print(f"wrote {output}: {traj.n} samples, {traj.duration:g} s at {traj.rate_hz} Hz")
+
+
+if __name__ == "__main__":  # pragma: no cover
+    main()
