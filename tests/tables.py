@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import functools
 import math
+from typing import Any
 
 import numpy as np
 from hypothesis import strategies as st
@@ -160,17 +161,19 @@ def trajectories(draw: st.DrawFn, urdf_sha256: str | None = None) -> Trajectory:
         urdf_sha256=urdf_sha256 or packaged_robot().urdf_sha256,
         rate_hz=rate,
     )
+
+    def many(strategy: st.SearchStrategy[Any]) -> np.ndarray:
+        return np.asarray(draw(st.lists(strategy, min_size=n, max_size=n)))
+
     return Trajectory(
         time=time,
         base_position=floats[:, :3],
-        base_quat=[draw(unit_quaternions()) for _ in range(n)],
+        base_quat=many(unit_quaternions()),
         joints=floats[:, 3:],
-        contacts=draw(
-            st.lists(st.lists(st.booleans(), min_size=4, max_size=4), min_size=n, max_size=n)
-        ),
-        body_contact=draw(st.lists(st.booleans(), min_size=n, max_size=n)),
-        configuration=draw(st.lists(st.sampled_from(CONFIG_LABELS), min_size=n, max_size=n)),
-        gait=draw(st.lists(st.sampled_from(GAITS), min_size=n, max_size=n)),
+        contacts=many(st.lists(st.booleans(), min_size=4, max_size=4)),
+        body_contact=many(st.booleans()),
+        configuration=many(st.sampled_from(CONFIG_LABELS)),
+        gait=many(st.sampled_from(GAITS)),
         meta=meta,
     )
 

@@ -19,7 +19,7 @@ from mcap.reader import make_reader
 from mcap.writer import CompressionType, Writer
 from mcap_ros2.decoder import DecoderFactory
 from rosbags.highlevel import AnyReader
-from rosbags.interfaces import QosDurability
+from rosbags.interfaces import ConnectionExtRosbag2, QosDurability
 
 from quadc.exceptions import OutputExistsError, TableError
 from quadc.io.csv import csv_bytes, parse_csv
@@ -260,11 +260,13 @@ def test_rosbags_reads_it(path: Path, table: Trajectory) -> None:
         assert connections["/joint_states"].msgtype == "sensor_msgs/msg/JointState"
         assert connections["/joint_states"].msgcount == table.n
         for topic in ("/tf_static", "/robot_description"):
-            (qos,) = connections[topic].ext.offered_qos_profiles
+            ext = connections[topic].ext
+            assert isinstance(ext, ConnectionExtRosbag2)
+            (qos,) = ext.offered_qos_profiles
             assert qos.durability == QosDurability.TRANSIENT_LOCAL
         states, bases, times = [], [], []
         for connection, timestamp, raw in reader.messages():
-            msg = reader.deserialize(raw, connection.msgtype)
+            msg: Any = reader.deserialize(raw, connection.msgtype)
             if connection.topic == "/joint_states":
                 assert list(msg.name) == list(JOINT_NAMES)
                 stamp = msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec

@@ -405,14 +405,15 @@ def _link_transforms(robot: Robot, joints: np.ndarray) -> _Transforms:
             translation = np.einsum("nji,nj->ni", rot_parent, offset)
             rotation = np.einsum("nji,njk->nik", rot_parent, kin.rotations[child])
             moving.append((parent, child, np.hstack([translation, _matrix_to_quat(rotation)])))
-    still = np.array([0.0, 0.0, 0.0, 1.0])
+    # The fixed joints as the URDF places them: Pinocchio's frame placements relative to the
+    # parent link (the SHANK for a foot, the base for a wheel), rotation included.
     fixed = []
-    for leg in LEGS:
-        foot = robot.legs[leg].foot_in_shank
-        fixed.append((f"{leg}_SHANK", f"{leg}_FOOT", np.concatenate([foot, still])))
-    for i, leg in enumerate(LEGS):
-        wheel = robot.wheel_in_base[i]
-        fixed.append((BASE_FRAME, f"{leg}_WHEEL", np.concatenate([wheel, still])))
+    for parent, child in [(f"{leg}_SHANK", f"{leg}_FOOT") for leg in LEGS] + [
+        (BASE_FRAME, f"{leg}_WHEEL") for leg in LEGS
+    ]:
+        placement = robot.model.frames[robot.model.getFrameId(child)].placement
+        quat = _matrix_to_quat(np.asarray(placement.rotation)[None])[0]
+        fixed.append((parent, child, np.concatenate([placement.translation, quat])))
     return _Transforms(moving, fixed)
 
 
@@ -783,8 +784,8 @@ def parse_mcap(data: bytes, file: str | Path = "<memory>") -> Trajectory:
         joints=joints,
         contacts=contacts,
         body_contact=body_contact,
-        configuration=configuration,
-        gait=gait,
+        configuration=np.asarray(configuration),
+        gait=np.asarray(gait),
         meta=meta,
         source=file,
         first_row=0,
