@@ -151,5 +151,51 @@ def export(table: str, fmt: str, output: str, urdf: str | None, overwrite: bool)
     err.print(f"wrote {output}: {traj.n} samples, {traj.duration:g} s at {traj.rate_hz} Hz")
 
 
+@main.command()
+@click.argument("missions", nargs=-1, required=True, type=click.Path())
+@library_errors
+def validate(missions: tuple[str, ...]) -> None:
+    """Check MISSION files: the schema, the terrain, and the robot's reach.
+
+    Prints a table of the segments of each valid mission. Validates every file and exits with
+    the worst result: 2 if a file is malformed, 1 if a mission is beyond the robot's reach.
+    """
+    from rich.markup import escape
+    from rich.table import Table
+
+    from quadc.capability import check_capability
+    from quadc.mission import load_mission
+    from quadc.robot import Robot
+    from quadc.terrain import Terrain
+
+    robots: dict[object, Robot] = {}
+    worst = 0
+    for path in missions:
+        try:
+            mission = load_mission(path)
+            terrain = Terrain.from_mission(mission)
+            if mission.robot not in robots:
+                robots[mission.robot] = Robot(mission.robot)
+            check_capability(mission, terrain, robots[mission.robot])
+        except QuadcError as error:
+            CliError(error).show()
+            worst = max(worst, error.exit_code)
+            continue
+        table = Table(title=escape(f"{mission.name} ({path})"), title_justify="left")
+        for heading in ("#", "type", "line", "x from [m]", "x to [m]", "level [m]", "sizes"):
+            left = heading in ("type", "sizes")
+            table.add_column(escape(heading), justify="left" if left else "right")
+        for p in terrain.placed:
+            seg = p.segment
+            sizes = ", ".join(f"{f.name} {getattr(seg, f.name):g}" for f in seg.FIELDS)
+            table.add_row(str(seg.index), seg.type, str(seg.line), f"{p.x0:.3f}", f"{p.x1:.3f}",
+                          f"{p.z0:+.3f} → {p.z1:+.3f}", sizes)
+        out.print(table)
+        out.print(escape(f"{path}: ok, {len(terrain.segments)} segments over {terrain.end_x:g} m, "
+                  f"start x {terrain.start_x:g} m, goal x {terrain.goal_x:g} m"))
+    if worst:
+        raise click.exceptions.Exit(worst)
+
+
 if __name__ == "__main__":  # pragma: no cover
     main()

@@ -160,79 +160,106 @@ def _schema_version(value: int) -> str | None:
 
 
 def _length(doc: str) -> FieldSpec:
-    return FieldSpec("length", "number", "m", None, f"> 0, ≤ {MAX_SIZE:g}", doc, _positive)
+    return FieldSpec(
+        name="length",
+        kind="number",
+        unit="m",
+        default=None,
+        allowed=f"> 0, ≤ {MAX_SIZE:g}",
+        doc=doc,
+        check=_positive,
+    )
 
 
 #: Top-level keys, in the order the README lists them.
 TOP_LEVEL_FIELDS: tuple[FieldSpec, ...] = (
     FieldSpec(
-        "schema_version", "integer", "-", None, "1", "version of this schema", _schema_version
+        name="schema_version",
+        kind="integer",
+        unit="-",
+        default=None,
+        allowed="1",
+        doc="version of this schema",
+        check=_schema_version,
     ),
     FieldSpec(
-        "name",
-        "string",
-        "-",
-        "the file's stem",
-        "`[A-Za-z0-9_.-]+`",
-        "mission name, written into the tables' comment lines",
+        name="name",
+        kind="string",
+        unit="-",
+        default="the file's stem",
+        allowed="`[A-Za-z0-9_.-]+`",
+        doc="mission name, written into the tables' comment lines",
     ),
     FieldSpec(
-        "robot",
-        "path",
-        "-",
-        "the packaged THU-QUAD II",
-        "an existing file",
-        "URDF of the robot, relative to the mission file's folder",
+        name="robot",
+        kind="path",
+        unit="-",
+        default="the packaged THU-QUAD II",
+        allowed="an existing file",
+        doc="URDF of the robot, relative to the mission file's folder",
     ),
     FieldSpec(
-        "rate_hz",
-        "integer",
-        "Hz",
-        str(DEFAULT_RATE_HZ),
-        f"{RATE_RANGE_HZ[0]}..{RATE_RANGE_HZ[1]}",
-        "output sample rate",
-        _rate,
+        name="rate_hz",
+        kind="integer",
+        unit="Hz",
+        default=str(DEFAULT_RATE_HZ),
+        allowed=f"{RATE_RANGE_HZ[0]}..{RATE_RANGE_HZ[1]}",
+        doc="output sample rate",
+        check=_rate,
     ),
     FieldSpec(
-        "start",
-        "mapping",
-        "-",
-        "{x: 0.0, configuration: backward_standing}",
-        "see `start`",
-        "where the robot starts and in which configuration",
+        name="start",
+        kind="mapping",
+        unit="-",
+        default="{x: 0.0, configuration: backward_standing}",
+        allowed="see `start`",
+        doc="where the robot starts and in which configuration",
     ),
     FieldSpec(
-        "goal_x",
-        "number",
-        "m",
-        "end of the last segment",
-        "> start.x",
-        "body centre x where the motion ends",
+        name="goal_x",
+        kind="number",
+        unit="m",
+        default="end of the last segment",
+        allowed="> start.x",
+        doc="body centre x where the motion ends",
     ),
     FieldSpec(
-        "limits", "mapping", "-", "{}", "see `limits`", "check thresholds this mission tightens"
+        name="limits",
+        kind="mapping",
+        unit="-",
+        default="{}",
+        allowed="see `limits`",
+        doc="check thresholds this mission tightens",
     ),
     FieldSpec(
-        "terrain",
-        "list",
-        "-",
-        None,
-        "a non-empty list of segments",
-        "the course, laid end to end from x = 0",
+        name="terrain",
+        kind="list",
+        unit="-",
+        default=None,
+        allowed="a non-empty list of segments",
+        doc="the course, laid end to end from x = 0",
     ),
 )
 
+_TOP = {spec.name: spec for spec in TOP_LEVEL_FIELDS}
+
 START_FIELDS: tuple[FieldSpec, ...] = (
     FieldSpec(
-        "x", "number", "m", "0.0", f"within ±{MAX_SIZE:g}", "body centre x at the start", _size
+        name="x",
+        kind="number",
+        unit="m",
+        default="0.0",
+        allowed=f"within ±{MAX_SIZE:g}",
+        doc="body centre x at the start",
+        check=_size,
     ),
     FieldSpec(
-        "configuration",
-        "string",
-        "-",
-        Configuration.BACKWARD.value,
-        ", ".join(CONFIGURATION_NAMES),
-        "first leg configuration (Table II)",
+        name="configuration",
+        kind="string",
+        unit="-",
+        default=Configuration.BACKWARD.value,
+        allowed=", ".join(CONFIGURATION_NAMES),
+        doc="first leg configuration (Table II)",
     ),
 )
 
@@ -251,19 +278,27 @@ def limit_fields() -> tuple[FieldSpec, ...]:
         default = getattr(DEFAULT_THRESHOLDS, name)
         unit, doc = _LIMIT_DOCS.get(name, ("", "see quadc.limits.Thresholds"))
         allowed = f"≥ {default:g}" if direction > 0 else f"> 0, ≤ {default:g}"
-        specs.append(FieldSpec(name, "number", unit, f"{default:g}", allowed, doc))
+        specs.append(
+            FieldSpec(
+                name=name,
+                kind="number",
+                unit=unit,
+                default=f"{default:g}",
+                allowed=allowed,
+                doc=doc,
+            )
+        )
     return tuple(specs)
 
 
 class _FieldProblem(Exception):
     """A cross-field rule broken inside a segment; the parser adds file, line and column."""
 
-    def __init__(self, name: str, problem: str, at: str = "value", value: Any = None) -> None:
+    def __init__(self, name: str, problem: str, at: str = "value") -> None:
         super().__init__(problem)
         self.name = name
         self.problem = problem
-        self.at = at  # "value", "key" or "item"
-        self.value = value
+        self.at = at  # point at the field's "value", its "key", or the segment ("item")
 
 
 # --- segments ----------------------------------------------------------------------------
@@ -347,15 +382,23 @@ class Doorsill(Segment):
     DOC: ClassVar[str] = "a block across the course; the level after it is the level before"
     FIELDS: ClassVar[tuple[FieldSpec, ...]] = (
         FieldSpec(
-            "height",
-            "number",
-            "m",
-            None,
-            f"> 0, ≤ {MAX_SIZE:g}",
-            "top above the level before it",
-            _positive,
+            name="height",
+            kind="number",
+            unit="m",
+            default=None,
+            allowed=f"> 0, ≤ {MAX_SIZE:g}",
+            doc="top above the level before it",
+            check=_positive,
         ),
-        FieldSpec("depth", "number", "m", None, f"> 0, ≤ {MAX_SIZE:g}", "along x", _positive),
+        FieldSpec(
+            name="depth",
+            kind="number",
+            unit="m",
+            default=None,
+            allowed=f"> 0, ≤ {MAX_SIZE:g}",
+            doc="along x",
+            check=_positive,
+        ),
     )
 
     height: float
@@ -381,24 +424,32 @@ class Stairs(Segment):
     type: ClassVar[str] = "stairs"
     DOC: ClassVar[str] = "a flight of equal steps; the first riser stands at the start"
     FIELDS: ClassVar[tuple[FieldSpec, ...]] = (
-        FieldSpec("steps", "integer", "-", None, f"1..{MAX_STEPS}", "number of risers", _steps),
         FieldSpec(
-            "rise",
-            "number",
-            "m",
-            None,
-            f"≠ 0, within ±{MAX_SIZE:g}",
-            "height of one riser; negative: stairs down",
-            _nonzero_size,
+            name="steps",
+            kind="integer",
+            unit="-",
+            default=None,
+            allowed=f"1..{MAX_STEPS}",
+            doc="number of risers",
+            check=_steps,
         ),
         FieldSpec(
-            "run",
-            "number",
-            "m",
-            None,
-            f"> 0, ≤ {MAX_SIZE:g}",
-            "depth of one tread along x",
-            _positive,
+            name="rise",
+            kind="number",
+            unit="m",
+            default=None,
+            allowed=f"≠ 0, within ±{MAX_SIZE:g}",
+            doc="height of one riser; negative: stairs down",
+            check=_nonzero_size,
+        ),
+        FieldSpec(
+            name="run",
+            kind="number",
+            unit="m",
+            default=None,
+            allowed=f"> 0, ≤ {MAX_SIZE:g}",
+            doc="depth of one tread along x",
+            check=_positive,
         ),
     )
 
@@ -437,22 +488,22 @@ class Slope(Segment):
     FIELDS: ClassVar[tuple[FieldSpec, ...]] = (
         _length("horizontal, along x"),
         FieldSpec(
-            "rise",
-            "number",
-            "m",
-            "from angle_deg",
-            f"within ±{MAX_SIZE:g}",
-            "level change over the slope; negative: downhill",
-            _size,
+            name="rise",
+            kind="number",
+            unit="m",
+            default="from angle_deg",
+            allowed=f"within ±{MAX_SIZE:g}",
+            doc="level change over the slope; negative: downhill",
+            check=_size,
         ),
         FieldSpec(
-            "angle_deg",
-            "number",
-            "deg",
-            "from rise",
-            "(-90, 90)",
-            "inclination, positive uphill",
-            _angle_deg,
+            name="angle_deg",
+            kind="number",
+            unit="deg",
+            default="from rise",
+            allowed="(-90, 90)",
+            doc="inclination, positive uphill",
+            check=_angle_deg,
         ),
     )
 
@@ -488,7 +539,6 @@ class Slope(Segment):
                 raise _FieldProblem(
                     "angle_deg",
                     f"gives a rise of {rise:.4g} m, beyond ±{MAX_SIZE:g} m",
-                    value=math.degrees(angle),
                 )
         else:
             raise _FieldProblem("rise", "missing: give rise [m] or angle_deg [deg]", "item")
@@ -506,7 +556,15 @@ class Gap(Segment):
     type: ClassVar[str] = "gap"
     DOC: ClassVar[str] = "a hole at least 1 m deep; the level after it is the level before"
     FIELDS: ClassVar[tuple[FieldSpec, ...]] = (
-        FieldSpec("width", "number", "m", None, f"> 0, ≤ {MAX_SIZE:g}", "along x", _positive),
+        FieldSpec(
+            name="width",
+            kind="number",
+            unit="m",
+            default=None,
+            allowed=f"> 0, ≤ {MAX_SIZE:g}",
+            doc="along x",
+            check=_positive,
+        ),
     )
 
     width: float
@@ -531,22 +589,22 @@ class Sand(Segment):
     FIELDS: ClassVar[tuple[FieldSpec, ...]] = (
         _length("of the case along x"),
         FieldSpec(
-            "height",
-            "number",
-            "m",
-            None,
-            f"> 0, ≤ {MAX_SIZE:g}",
-            "rim and unloaded sand above the level",
-            _positive,
+            name="height",
+            kind="number",
+            unit="m",
+            default=None,
+            allowed=f"> 0, ≤ {MAX_SIZE:g}",
+            doc="rim and unloaded sand above the level",
+            check=_positive,
         ),
         FieldSpec(
-            "sink",
-            "number",
-            "m",
-            None,
-            "≥ 0, < height",
-            "depth a loaded foot sinks into the sand",
-            _sink,
+            name="sink",
+            kind="number",
+            unit="m",
+            default=None,
+            allowed="≥ 0, < height",
+            doc="depth a loaded foot sinks into the sand",
+            check=_sink,
         ),
     )
 
@@ -564,7 +622,6 @@ class Sand(Segment):
             raise _FieldProblem(
                 "sink",
                 f"must be less than the case height {values['height']:g} m",
-                value=values["sink"],
             )
         return values
 
@@ -587,24 +644,32 @@ class Stones(Segment):
     FIELDS: ClassVar[tuple[FieldSpec, ...]] = (
         _length("of the case along x"),
         FieldSpec(
-            "height",
-            "number",
-            "m",
-            None,
-            f"> 0, ≤ {MAX_SIZE:g}",
-            "case floor above the level",
-            _positive,
+            name="height",
+            kind="number",
+            unit="m",
+            default=None,
+            allowed=f"> 0, ≤ {MAX_SIZE:g}",
+            doc="case floor above the level",
+            check=_positive,
         ),
         FieldSpec(
-            "stone_size",
-            "number",
-            "m",
-            None,
-            f"≥ {MIN_STONE_SIZE:g}, ≤ {MAX_SIZE:g}",
-            "largest side and height of a stone",
-            _stone_size,
+            name="stone_size",
+            kind="number",
+            unit="m",
+            default=None,
+            allowed=f"≥ {MIN_STONE_SIZE:g}, ≤ {MAX_SIZE:g}",
+            doc="largest side and height of a stone",
+            check=_stone_size,
         ),
-        FieldSpec("seed", "integer", "-", "0", "0 .. 2^63 − 1", "seed of the stone layout", _seed),
+        FieldSpec(
+            name="seed",
+            kind="integer",
+            unit="-",
+            default="0",
+            allowed="0 .. 2^63 − 1",
+            doc="seed of the stone layout",
+            check=_seed,
+        ),
     )
 
     length: float
@@ -778,20 +843,22 @@ class _Reader:
         if not isinstance(node, ScalarNode) or node.style is not None:
             self.fail(node, path, f"must be {wanted}, not {self.what(node)}", self.raw(node))
         text = node.value
-        if node.tag in (_TAG + "bool", _TAG + "null"):
-            self.fail(node, path, f"must be {wanted}, not {self.what(node)}", self.raw(node))
         if _NAN.fullmatch(text) or _INF.fullmatch(text):
             self.fail(node, path, "must be a finite number", self.raw(node))
-        if integer:
-            if _INT.fullmatch(text):
-                try:
-                    return int(text, 10)
-                except ValueError:  # more digits than Python converts
-                    self.fail(node, path, "is too large", self.raw(node))
-            problem = "must be a whole number" if _FLOAT.fullmatch(text) else f"must be {wanted}"
+        decimal = bool(_INT.fullmatch(text) or _FLOAT.fullmatch(text))
+        if not decimal:
+            if node.tag in (_TAG + "int", _TAG + "float"):
+                problem = "must be a plain decimal number (hex, octal, 1:30 and 1_000 are not)"
+            else:
+                problem = f"must be {wanted}, not {self.what(node)}"
             self.fail(node, path, problem, self.raw(node))
-        if not (_INT.fullmatch(text) or _FLOAT.fullmatch(text)):
-            self.fail(node, path, "must be a number", self.raw(node))
+        if integer:
+            if not _INT.fullmatch(text):
+                self.fail(node, path, "must be a whole number", self.raw(node))
+            try:
+                return int(text, 10)
+            except ValueError:  # more digits than Python converts
+                self.fail(node, path, "is too large", self.raw(node))
         value = float(text)
         if not math.isfinite(value):
             self.fail(node, path, "must be a finite number (it overflows)", self.raw(node))
@@ -816,6 +883,10 @@ class _Reader:
 
 
 # --- parsing -----------------------------------------------------------------------------
+def _code(character: int | str) -> int:
+    return character if isinstance(character, int) else ord(character)
+
+
 def _compose(file: str | Path, text: str) -> Node | None:
     try:
         return yaml.compose(text, Loader=yaml.SafeLoader)
@@ -832,7 +903,7 @@ def _compose(file: str | Path, text: str) -> Node | None:
         col = err.position - (text.rfind("\n", 0, err.position) + 1) + 1
         raise MissionError(
             file,
-            f"character #x{ord(err.character):04x} is not allowed in YAML text",
+            f"character #x{_code(err.character):04x} is not allowed in YAML text",
             line=line,
             col=col,
         ) from None
@@ -865,15 +936,14 @@ def parse_mission(text: str, file: str | Path) -> Mission:
     # The version first, so that a newer file is told it is newer rather than malformed.
     if "schema_version" not in top:
         reader.missing(root, "schema_version", f"required field is missing (use {SCHEMA_VERSION})")
-    version_spec = TOP_LEVEL_FIELDS[0]
-    reader.spec_value(version_spec, top["schema_version"][1], "schema_version")
+    reader.spec_value(_TOP["schema_version"], top["schema_version"][1], "schema_version")
     reader.unknown_keys(top, "", [f.name for f in TOP_LEVEL_FIELDS], "a mission")
 
     name = _parse_name(reader, top, file)
     robot = _parse_robot(reader, top, file)
     rate_hz = DEFAULT_RATE_HZ
     if "rate_hz" in top:
-        rate_hz = reader.spec_value(TOP_LEVEL_FIELDS[3], top["rate_hz"][1], "rate_hz")
+        rate_hz = reader.spec_value(_TOP["rate_hz"], top["rate_hz"][1], "rate_hz")
     start, start_node = _parse_start(reader, top, root)
     limits = _parse_limits(reader, top)
     if "terrain" not in top:

@@ -172,7 +172,7 @@ class _StoneField:
 
     @property
     def shape(self) -> tuple[int, int]:
-        return self.cx.shape  # type: ignore[return-value]
+        return (int(self.cx.shape[0]), int(self.cx.shape[1]))
 
 
 def _lay_stones(placed: PlacedSegment, seg: Stones) -> _StoneField:
