@@ -195,6 +195,11 @@ class _CdrWriter:
         if pad:
             self.buf += b"\x00" * pad
 
+    def here(self, align: int) -> int:
+        """Align to ``align`` bytes and return the offset the next field will be written at."""
+        self._align(align)
+        return len(self.buf)
+
     def int32(self, value: int) -> None:
         self._align(4)
         self.buf += struct.pack("<i", value)
@@ -308,15 +313,69 @@ def _string_message(text: str) -> bytes:
     return cdr.bytes()
 
 
-def _tf_message(transforms: list[tuple[int, str, str, np.ndarray]]) -> bytes:
-    """TFMessage of (stamp [ns], parent, child, [x y z qx qy qz qw]) transforms."""
+def _stamp_bytes(stamps_ns: np.ndarray) -> np.ndarray:
+    """builtin_interfaces/Time (int32 sec, uint32 nanosec) of N stamps as (N, 8) bytes."""
+    sec, nanosec = np.divmod(np.asarray(stamps_ns, dtype=np.int64), 1_000_000_000)
+    out = np.empty((sec.shape[0], 8), dtype=np.uint8)
+    out[:, :4] = sec.astype("<i4").view(np.uint8).reshape(-1, 4)
+    out[:, 4:] = nanosec.astype("<u4").view(np.uint8).reshape(-1, 4)
+    return out
+
+
+def _float_bytes(values: np.ndarray) -> np.ndarray:
+    """Float64 rows (N, k) as little-endian (N, 8 k) bytes."""
+    rows = np.ascontiguousarray(values, dtype="<f8")
+    return rows.view(np.uint8).reshape(rows.shape[0], -1)
+
+
+# The per-sample messages have one layout for every sample (the same frame and joint names),
+# so each is encoded once with zeros and the N samples' stamps and floats are written into
+# copies at their byte offsets: the same bytes as encoding each message, at numpy speed.
+def _tf_messages(
+    stamps_ns: np.ndarray, frames: list[tuple[str, str]], poses: np.ndarray
+) -> list[bytes]:
+    """N TFMessages of the transforms ``frames`` (parent, child) with poses (N, T, 7)
+    [x y z qx qy qz qw], all stamped with the sample's stamp."""
     cdr = _CdrWriter()
-    cdr.uint32(len(transforms))
-    for ns, parent, child, pose in transforms:
-        cdr.header(ns, parent)
+    cdr.uint32(len(frames))
+    stamp_at, pose_at = [], []
+    for parent, child in frames:
+        stamp_at.append(cdr.here(4))
+        cdr.stamp(0)
+        cdr.string(parent)
         cdr.string(child)
-        cdr.float64s_fixed(pose)
-    return cdr.bytes()
+        pose_at.append(cdr.here(8))
+        cdr.float64s_fixed(np.zeros(7))
+    rows = np.tile(np.frombuffer(cdr.bytes(), dtype=np.uint8), (len(stamps_ns), 1))
+    stamps = _stamp_bytes(stamps_ns)
+    for j in range(len(frames)):
+        rows[:, stamp_at[j] : stamp_at[j] + 8] = stamps
+        rows[:, pose_at[j] : pose_at[j] + 56] = _float_bytes(poses[:, j])
+    return [row.tobytes() for row in rows]
+
+
+def _joint_state_messages(
+    stamps_ns: np.ndarray, position: np.ndarray, velocity: np.ndarray
+) -> list[bytes]:
+    """N JointStates of the canonical joints: position and velocity (N, 12), no effort."""
+    cdr = _CdrWriter()
+    stamp_at = cdr.here(4)
+    cdr.stamp(0)
+    cdr.string("")
+    cdr.strings(JOINT_NAMES)
+    cdr.uint32(len(JOINT_NAMES))
+    position_at = cdr.here(8)
+    cdr.float64s_fixed(np.zeros(len(JOINT_NAMES)))
+    cdr.uint32(len(JOINT_NAMES))
+    velocity_at = cdr.here(8)
+    cdr.float64s_fixed(np.zeros(len(JOINT_NAMES)))
+    cdr.uint32(0)
+    rows = np.tile(np.frombuffer(cdr.bytes(), dtype=np.uint8), (len(stamps_ns), 1))
+    width = 8 * len(JOINT_NAMES)
+    rows[:, stamp_at : stamp_at + 8] = _stamp_bytes(stamps_ns)
+    rows[:, position_at : position_at + width] = _float_bytes(position)
+    rows[:, velocity_at : velocity_at + width] = _float_bytes(velocity)
+    return [row.tobytes() for row in rows]
 
 
 # --- geometry ------------------------------------------------------------------------------
@@ -507,11 +566,9 @@ def mcap_bytes(traj: Trajectory, robot: Robot) -> bytes:
 
     start = stamps[0]
     add(TOPIC_ROBOT_DESCRIPTION, start, _string_message(robot.urdf_text))
-    add(
-        TOPIC_TF_STATIC,
-        start,
-        _tf_message([(start, parent, child, pose) for parent, child, pose in transforms.fixed]),
-    )
+    static = [(parent, child) for parent, child, _ in transforms.fixed]
+    static_poses = np.stack([pose for _, _, pose in transforms.fixed])[None]
+    add(TOPIC_TF_STATIC, start, _tf_messages(np.array([start]), static, static_poses)[0])
     command = _CdrWriter()
     command.header(0, "")
     command.strings(JOINT_NAMES)
@@ -524,17 +581,14 @@ def mcap_bytes(traj: Trajectory, robot: Robot) -> bytes:
         command.stamp(stamps[k] - EPOCH_NS)
     add(TOPIC_JOINT_TRAJECTORY, start, command.bytes())
 
+    stamp_array = np.array(stamps, dtype=np.int64)
+    joint_states = _joint_state_messages(stamp_array, traj.joints, velocity)
+    frames = [(ODOM_FRAME, BASE_FRAME)] + [(p, c) for p, c, _ in transforms.moving]
+    poses = np.stack([odom_to_base] + [pose for _, _, pose in transforms.moving], axis=1)
+    tfs = _tf_messages(stamp_array, frames, poses)
     for k, ns in enumerate(stamps):
-        state = _CdrWriter()
-        state.header(ns, "")
-        state.strings(JOINT_NAMES)
-        state.float64_sequence(traj.joints[k])
-        state.float64_sequence(velocity[k])
-        state.float64_sequence(np.empty(0))
-        add(TOPIC_JOINT_STATES, ns, state.bytes(), k)
-        tf = [(ns, ODOM_FRAME, BASE_FRAME, odom_to_base[k])]
-        tf.extend((ns, parent, child, pose[k]) for parent, child, pose in transforms.moving)
-        add(TOPIC_TF, ns, _tf_message(tf), k)
+        add(TOPIC_JOINT_STATES, ns, joint_states[k], k)
+        add(TOPIC_TF, ns, tfs[k], k)
         add(TOPIC_STATE, ns, _string_message(_state_json(traj, k)), k)
     writer.finish()
     return out.getvalue()
@@ -641,15 +695,21 @@ def _parse_joint_state(cdr: _CdrReader) -> tuple[int, list[str], np.ndarray]:
     return stamp, names, position
 
 
-def _parse_tf(cdr: _CdrReader) -> list[tuple[int, str, str, np.ndarray]]:
-    out = []
+def _parse_odom_to_base(cdr: _CdrReader) -> tuple[int, np.ndarray] | None:
+    """Stamp and pose of the ``odom``→``base`` transform of a TFMessage, or None.
+
+    quadc writes it first, and only that transform makes the table, so the search stops there
+    (the link transforms that follow are for viewers).
+    """
     for _ in range(cdr.count(8 + 4 + 4 + 56)):
         stamp = cdr.stamp_ns()
         parent = cdr.string()
         child = cdr.string()
-        out.append((stamp, parent, child, cdr.float64s(7)))
+        pose = cdr.float64s(7)
+        if (parent, child) == (ODOM_FRAME, BASE_FRAME):
+            return stamp, pose
     cdr.end()
-    return out
+    return None
 
 
 def _parse_string(cdr: _CdrReader) -> str:
@@ -750,13 +810,10 @@ def parse_mcap(data: bytes, file: str | Path = "<memory>") -> Trajectory:
             )
         joints[k] = position[order]
 
-    for k, (log_time, transforms) in enumerate(_decode(tfs, file, TOPIC_TF, _parse_tf)):
-        base = [t for t in transforms if t[1] == ODOM_FRAME and t[2] == BASE_FRAME]
-        if len(base) != 1:
-            raise TableError(
-                file, f"{TOPIC_TF}: expected one {ODOM_FRAME}→{BASE_FRAME} transform", row=k
-            )
-        stamp, _, _, values = base[0]
+    for k, (log_time, found_base) in enumerate(_decode(tfs, file, TOPIC_TF, _parse_odom_to_base)):
+        if found_base is None:
+            raise TableError(file, f"{TOPIC_TF}: no {ODOM_FRAME}→{BASE_FRAME} transform", row=k)
+        stamp, values = found_base
         if log_time != log_times[k] or stamp != log_time:
             raise TableError(
                 file,
