@@ -11,13 +11,14 @@ FILE`` and Foxglove open it. Topics:
   pose, then for each leg ``base``→``<leg>_HIP``→``<leg>_THIGH``→``<leg>_SHANK`` from
   :meth:`~quadc.robot.Robot.kinematics`, so a URDF layer animates in "transforms" mode.
 * ``/tf_static`` tf2_msgs/msg/TFMessage, once: the fixed joints ``<leg>_SHANK``→``<leg>_FOOT``
-  and ``base``→``<leg>_WHEEL``, from the model's joint placements.
+  and ``base``→``<leg>_WHEEL``, as the URDF places them.
 * ``/robot_description`` std_msgs/msg/String, once: the URDF text.
 * ``/joint_trajectory`` trajectory_msgs/msg/JointTrajectory, once: the whole table for
   ros2_control's joint_trajectory_controller — header stamp 0 ("start now"), time_from_start
-  strictly increasing from 0, positions, and velocities by central differences with the first
-  and the last set to zero (the table starts and ends at rest, and the controller refuses a
-  non-zero final velocity by default); accelerations and effort empty (cubic splines).
+  strictly increasing from 0 (the first point is the start pose, where the robot must already
+  stand), positions, and velocities by central differences with the first and the last set to
+  zero (the table starts and ends at rest, and the controller refuses a non-zero final velocity
+  by default); accelerations and effort empty, so the controller interpolates cubic splines.
 * ``/quadc/state`` std_msgs/msg/String, one per sample: compact JSON with the exact sample
   time, the contacts, body_contact, configuration and gait, so that the file reads back to the
   same Trajectory bit for bit (the stamps are whole nanoseconds; the JSON keeps the table's
