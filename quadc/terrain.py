@@ -330,7 +330,13 @@ class Terrain:
         x0, x1 = self._x0[idx], self._x1[idx]
         with np.errstate(invalid="ignore", divide="ignore"):
             u = np.where(a != b, (x - x0) / (x1 - x0), 0.0)
-        return a * (1.0 - u) + b * u
+        return np.where(np.isnan(x), np.nan, a * (1.0 - u) + b * u)
+
+    def _categorical_index(self, x: np.typing.ArrayLike) -> np.ndarray:
+        x = np.asarray(x, dtype=float)
+        if np.isnan(x).any():
+            raise ValueError("x must not be NaN: there is no segment at NaN")
+        return self._index(x)
 
     # -- surface queries ------------------------------------------------------------------
     def height(self, x: np.typing.ArrayLike) -> np.ndarray:
@@ -373,17 +379,24 @@ class Terrain:
     def slope_angle(self, x: np.typing.ArrayLike) -> np.ndarray:
         """Inclination of the support surface at x [rad], positive uphill in +x."""
         x = np.asarray(x, dtype=float)
-        return _out(np.arctan(self._grad[self._index(x)]))
+        angle = np.arctan(self._grad[self._index(x)])
+        return _out(np.where(np.isnan(x), np.nan, angle))
 
     def kind(self, x: np.typing.ArrayLike) -> np.ndarray:
-        """Segment type at x (``ground`` before x = 0 and from the end on), as strings."""
-        x = np.asarray(x, dtype=float)
-        return _out(self._kind[self._index(x)])
+        """Segment type at x (``ground`` before x = 0 and from the end on), as strings.
+
+        Raises:
+            ValueError: some x is NaN (the numeric queries return NaN there instead).
+        """
+        return _out(self._kind[self._categorical_index(x)])
 
     def segment_at(self, x: np.typing.ArrayLike) -> np.ndarray:
-        """Index of the segment at x, -1 on the ground before and after the course."""
-        x = np.asarray(x, dtype=float)
-        return _out(self._seg[self._index(x)])
+        """Index of the segment at x, -1 on the ground before and after the course.
+
+        Raises:
+            ValueError: some x is NaN.
+        """
+        return _out(self._seg[self._categorical_index(x)])
 
     def is_hole(self, x: np.typing.ArrayLike) -> np.ndarray:
         """True where there is no surface to stand on (inside a gap, [x0, x0 + width))."""
@@ -404,7 +417,7 @@ class Terrain:
         z = np.array(self.height(x), dtype=float)
         for field in self._stone_fields:
             nx, ny = field.shape
-            inside = (x >= field.x0) & (x < field.x1)
+            inside = (x >= field.x0) & (x < field.x1) & ~np.isnan(y)
             if nx == 0 or ny == 0 or not inside.any():
                 continue
             xs, ys = x[inside], y[inside]
@@ -426,6 +439,7 @@ class Terrain:
                     )
                     best = np.where(hit, np.maximum(best, field.floor + 2 * half[:, 2]), best)
             z[inside] = best
+        z[np.isnan(y)] = np.nan
         return _out(z.reshape(xb.shape))
 
     # -- features -------------------------------------------------------------------------

@@ -157,6 +157,18 @@ def test_scalars_in_scalars_out():
     assert t.laid_height(np.zeros((2, 3)), 0.0).shape == (2, 3)
 
 
+def test_nan_is_never_turned_into_a_number():
+    t = terrain_of("type: stones, length: 1.5, height: 0.07, stone_size: 0.04")
+    x = np.array([0.5, np.nan])
+    for query in (t.height, t.top, t.level, t.slope_angle):
+        assert np.isnan(query(x)).tolist() == [False, True]
+    assert np.isnan(t.laid_height(x, 0.0)).tolist() == [False, True]
+    assert np.isnan(t.laid_height(0.5, [0.0, np.nan])).tolist() == [False, True]
+    for query in (t.kind, t.segment_at, t.is_hole):
+        with pytest.raises(ValueError, match="NaN"):
+            query(x)
+
+
 def test_levels_chain_segment_to_segment():
     t = Terrain.from_mission(load_mission(MISSIONS / "course.yaml"))
     for a, b in zip(t.placed, t.placed[1:], strict=False):
