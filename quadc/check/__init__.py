@@ -1,0 +1,1 @@
+"""The feasibility checker: one check per module, each returning structured violations."""

@@ -1,0 +1,461 @@
+"""The robot: THU-QUAD II loaded from its URDF with Pinocchio.
+
+:class:`Robot` wraps a Pinocchio model with a free-flyer base and exposes everything in the
+canonical joint order of :data:`JOINT_NAMES`, matched by name (Pinocchio sorts the legs
+LF, LH, RF, RH; quadc never relies on that). Besides the Pinocchio model it offers vectorised
+kinematics for many samples at once — link poses, feet, knees, wheels, centre of mass, foot
+Jacobians and generalised gravity — computed from the joint placements, axes and inertias
+read out of the loaded model, so that there is one geometry and it is the URDF's. The tests
+hold the vectorised results to Pinocchio's own to 1e-9.
+
+Poses of the base are given as a position ``base_in_world`` (N, 3) and a unit quaternion
+``quat_base_to_world`` (N, 4) in x, y, z, w order.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from dataclasses import dataclass, field
+from functools import cached_property
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from quadc.exceptions import RobotModelError
+
+LEGS: tuple[str, ...] = ("LF", "RF", "LH", "RH")
+JOINT_KINDS: tuple[str, ...] = ("HAA", "HFE", "KFE")
+JOINT_NAMES: tuple[str, ...] = tuple(f"{leg}_{kind}" for leg in LEGS for kind in JOINT_KINDS)
+LINK_KINDS: tuple[str, ...] = ("HIP", "THIGH", "SHANK", "FOOT")
+LINK_NAMES: tuple[str, ...] = (
+    "base",
+    *(f"{leg}_{kind}" for leg in LEGS for kind in LINK_KINDS),
+    *(f"{leg}_WHEEL" for leg in LEGS),
+)
+
+_REPO_URDF = Path(__file__).resolve().parent.parent / "robot" / "thu_quad2.urdf"
+
+
+def default_urdf() -> Path:
+    """The packaged THU-QUAD II URDF (inside the wheel, or the checkout's ``robot/``)."""
+    packaged = resources.files("quadc") / "data" / "thu_quad2.urdf"
+    if packaged.is_file():
+        return Path(str(packaged))
+    return _REPO_URDF
+
+
+def _axis_rotation(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
+    """Rotation matrices (N, 3, 3) about a unit ``axis`` by ``angle`` (N,), Rodrigues."""
+    x, y, z = axis
+    k = np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
+    s = np.sin(angle)[:, None, None]
+    c = np.cos(angle)[:, None, None]
+    return np.eye(3) + s * k + (1.0 - c) * (k @ k)
+
+
+def quat_to_matrix(quat_xyzw: np.ndarray) -> np.ndarray:
+    """Rotation matrices (N, 3, 3) of unit quaternions (N, 4) in x, y, z, w order."""
+    q = np.asarray(quat_xyzw, dtype=float)
+    x, y, z, w = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
+    r = np.empty((q.shape[0], 3, 3))
+    r[:, 0, 0] = 1 - 2 * (y * y + z * z)
+    r[:, 0, 1] = 2 * (x * y - z * w)
+    r[:, 0, 2] = 2 * (x * z + y * w)
+    r[:, 1, 0] = 2 * (x * y + z * w)
+    r[:, 1, 1] = 1 - 2 * (x * x + z * z)
+    r[:, 1, 2] = 2 * (y * z - x * w)
+    r[:, 2, 0] = 2 * (x * z - y * w)
+    r[:, 2, 1] = 2 * (y * z + x * w)
+    r[:, 2, 2] = 1 - 2 * (x * x + y * y)
+    return r
+
+
+def pitch_quat(pitch: np.ndarray) -> np.ndarray:
+    """Quaternions (N, 4) x, y, z, w of a pure pitch about y [rad]; positive pitch = nose down."""
+    half = 0.5 * np.asarray(pitch, dtype=float)
+    out = np.zeros((half.shape[0], 4))
+    out[:, 1] = np.sin(half)
+    out[:, 3] = np.cos(half)
+    return out
+
+
+@dataclass(frozen=True)
+class Leg:
+    """One leg's geometry, read from the model.
+
+    Attributes:
+        name: ``LF``, ``RF``, ``LH`` or ``RH``.
+        side: +1 for a left leg, -1 for a right one.
+        end: +1 for a front leg, -1 for a hind one.
+        joints: the leg's joint names (HAA, HFE, KFE).
+        hip_in_base: origin of the HAA joint in the base frame [m].
+        hfe_in_hip: origin of the HFE joint in the HIP frame [m].
+        kfe_in_thigh: origin of the KFE joint in the THIGH frame [m].
+        foot_in_shank: centre of the foot in the SHANK frame [m].
+        lower: lower position limits (HAA, HFE, KFE) [rad].
+        upper: upper position limits [rad].
+    """
+
+    name: str
+    side: int
+    end: int
+    joints: tuple[str, str, str]
+    hip_in_base: np.ndarray
+    hfe_in_hip: np.ndarray
+    kfe_in_thigh: np.ndarray
+    foot_in_shank: np.ndarray
+    lower: np.ndarray
+    upper: np.ndarray
+
+    @property
+    def thigh(self) -> float:
+        """Thigh length, HFE axis to KFE axis in the leg plane [m]."""
+        return float(-self.kfe_in_thigh[2])
+
+    @property
+    def shank(self) -> float:
+        """Shank length, KFE axis to foot centre [m]."""
+        return float(-self.foot_in_shank[2])
+
+    @property
+    def lateral(self) -> float:
+        """Signed offset of the foot's plane from the HAA axis along the hip's y axis [m]."""
+        return float(self.hfe_in_hip[1] + self.kfe_in_thigh[1])
+
+    @property
+    def reach(self) -> tuple[float, float]:
+        """Smallest and largest hip–foot span in the leg plane that the KFE limits allow [m]."""
+        l1, l2 = self.thigh, self.shank
+        fold = min(abs(self.lower[2]), abs(self.upper[2]))
+        shortest = float(np.sqrt(l1 * l1 + l2 * l2 + 2 * l1 * l2 * np.cos(fold)))
+        return shortest, l1 + l2
+
+
+@dataclass(frozen=True)
+class Kinematics:
+    """Poses of every link for N samples, all in the world frame.
+
+    Attributes:
+        positions: link name → (N, 3) origin of the link frame [m].
+        rotations: link name → (N, 3, 3) orientation of the link frame.
+        axes: joint name → (N, 3) unit joint axis.
+    """
+
+    positions: dict[str, np.ndarray]
+    rotations: dict[str, np.ndarray]
+    axes: dict[str, np.ndarray] = field(default_factory=dict)
+
+    def feet(self) -> np.ndarray:
+        """Foot centres (N, 4, 3), legs in :data:`LEGS` order [m]."""
+        return np.stack([self.positions[f"{leg}_FOOT"] for leg in LEGS], axis=1)
+
+    def knees(self) -> np.ndarray:
+        """Knee (KFE axis) points (N, 4, 3) [m]."""
+        return np.stack([self.positions[f"{leg}_SHANK"] for leg in LEGS], axis=1)
+
+    def wheels(self) -> np.ndarray:
+        """Wheel centres (N, 4, 3) [m]."""
+        return np.stack([self.positions[f"{leg}_WHEEL"] for leg in LEGS], axis=1)
+
+
+class Robot:
+    """THU-QUAD II: the Pinocchio model and quadc's views of it.
+
+    Args:
+        urdf: path of the URDF; the packaged THU-QUAD II model when None.
+
+    Raises:
+        RobotModelError: the file is missing, does not parse, or does not have the joints,
+            links and structure quadc drives (three revolute joints per leg about x, y, y).
+    """
+
+    def __init__(self, urdf: str | Path | None = None) -> None:
+        path = Path(urdf) if urdf is not None else default_urdf()
+        if not path.is_file():
+            raise RobotModelError(path, "no such robot file")
+        try:
+            text = path.read_text(encoding="utf-8")
+        except (OSError, UnicodeDecodeError) as err:
+            raise RobotModelError(path, f"cannot read the URDF: {err}") from err
+        self.urdf_path = path
+        self.urdf_text = text
+        self.urdf_sha256 = hashlib.sha256(text.encode("utf-8")).hexdigest()
+        try:
+            self.model = pin.buildModelFromUrdf(str(path), pin.JointModelFreeFlyer())
+            self.collision_model = pin.buildGeomFromUrdf(
+                self.model, str(path), pin.GeometryType.COLLISION
+            )
+        except (RuntimeError, ValueError) as err:
+            raise RobotModelError(path, f"Pinocchio cannot load it: {err}") from err
+        self.name = self.model.name
+        self.data = self.model.createData()
+        self.gravity = float(-self.model.gravity.linear[2])
+        self.mass = float(pin.computeTotalMass(self.model))
+        self._read_joints(path)
+        self._read_geometry(path)
+
+    # -- model structure ------------------------------------------------------------------
+    def _joint_id(self, path: Path, name: str) -> int:
+        if not self.model.existJointName(name):
+            raise RobotModelError(path, f"joint {name} is missing (quadc needs {JOINT_NAMES})")
+        return int(self.model.getJointId(name))
+
+    def _frame_id(self, path: Path, name: str) -> int:
+        if not self.model.existFrame(name):
+            raise RobotModelError(path, f"link {name} is missing")
+        return int(self.model.getFrameId(name))
+
+    def _read_joints(self, path: Path) -> None:
+        model = self.model
+        ids = [self._joint_id(path, name) for name in JOINT_NAMES]
+        self.joint_ids = np.array(ids)
+        self.q_index = np.array([model.joints[i].idx_q for i in ids])
+        self.v_index = np.array([model.joints[i].idx_v for i in ids])
+        self.lower = np.array([model.lowerPositionLimit[k] for k in self.q_index])
+        self.upper = np.array([model.upperPositionLimit[k] for k in self.q_index])
+        self.velocity_limit = np.array([model.velocityLimit[k] for k in self.v_index])
+        self.effort_limit = np.array([model.effortLimit[k] for k in self.v_index])
+        self.joint_names = JOINT_NAMES
+        self._axes: dict[str, np.ndarray] = {}
+        expected = {"HAA": 0, "HFE": 1, "KFE": 1}
+        for name, jid in zip(JOINT_NAMES, ids, strict=True):
+            joint = model.joints[jid]
+            short = joint.shortname()
+            axis = {"JointModelRX": 0, "JointModelRY": 1, "JointModelRZ": 2}.get(short)
+            if axis is None or axis != expected[name.split("_")[1]]:
+                raise RobotModelError(
+                    path,
+                    f"joint {name} must be revolute about {'xyy'[expected[name[3:]]]} "
+                    f"(got {short})",
+                )
+            unit = np.zeros(3)
+            unit[axis] = 1.0
+            self._axes[name] = unit
+            if not np.allclose(model.jointPlacements[jid].rotation, np.eye(3), atol=1e-12):
+                raise RobotModelError(path, f"joint {name} must have a zero rpy origin")
+        legs = {}
+        for leg in LEGS:
+            haa, hfe, kfe = (self._joint_id(path, f"{leg}_{k}") for k in JOINT_KINDS)
+            if model.parents[hfe] != haa or model.parents[kfe] != hfe or model.parents[haa] != 1:
+                raise RobotModelError(path, f"leg {leg} must be a chain base-HAA-HFE-KFE")
+            foot = model.frames[self._frame_id(path, f"{leg}_FOOT")]
+            if foot.parentJoint != kfe:
+                raise RobotModelError(path, f"{leg}_FOOT must be fixed to {leg}_SHANK")
+            hfe_in_hip = np.array(model.jointPlacements[hfe].translation)
+            kfe_in_thigh = np.array(model.jointPlacements[kfe].translation)
+            foot_in_shank = np.array(foot.placement.translation)
+            if abs(hfe_in_hip[0]) > 1e-12 or abs(hfe_in_hip[2]) > 1e-12:
+                raise RobotModelError(path, f"{leg}_HFE must sit on the HAA axis's normal (y)")
+            if abs(kfe_in_thigh[0]) > 1e-12 or kfe_in_thigh[2] >= 0:
+                raise RobotModelError(path, f"{leg}_KFE must lie straight below {leg}_HFE")
+            if np.abs(foot_in_shank[:2]).max() > 1e-12 or foot_in_shank[2] >= 0:
+                raise RobotModelError(path, f"{leg}_FOOT must lie straight below {leg}_KFE")
+            k = [JOINT_NAMES.index(f"{leg}_{j}") for j in JOINT_KINDS]
+            legs[leg] = Leg(
+                name=leg,
+                side=1 if leg[0] == "L" else -1,
+                end=1 if leg[1] == "F" else -1,
+                joints=(f"{leg}_HAA", f"{leg}_HFE", f"{leg}_KFE"),
+                hip_in_base=np.array(model.jointPlacements[haa].translation),
+                hfe_in_hip=hfe_in_hip,
+                kfe_in_thigh=kfe_in_thigh,
+                foot_in_shank=foot_in_shank,
+                lower=self.lower[k],
+                upper=self.upper[k],
+            )
+        self.legs: dict[str, Leg] = legs
+        # Inertias of the moving bodies (fixed children merged in by Pinocchio).
+        self._body_mass: dict[str, float] = {}
+        self._body_com: dict[str, np.ndarray] = {}
+        self._body_mass["base"] = float(model.inertias[1].mass)
+        self._body_com["base"] = np.array(model.inertias[1].lever)
+        for leg in LEGS:
+            for kind, joint in zip(("HIP", "THIGH", "SHANK"), JOINT_KINDS, strict=True):
+                inertia = model.inertias[self._joint_id(path, f"{leg}_{joint}")]
+                self._body_mass[f"{leg}_{kind}"] = float(inertia.mass)
+                self._body_com[f"{leg}_{kind}"] = np.array(inertia.lever)
+
+    def _read_geometry(self, path: Path) -> None:
+        radii = set()
+        wheels = []
+        for obj in self.collision_model.geometryObjects:
+            frame = self.model.frames[obj.parentFrame].name
+            if frame.endswith("_FOOT"):
+                if not hasattr(obj.geometry, "radius") or type(obj.geometry).__name__ != "Sphere":
+                    raise RobotModelError(path, f"{frame} must have a sphere collision geometry")
+                radii.add(round(float(obj.geometry.radius), 12))
+            if frame.endswith("_WHEEL"):
+                wheels.append(frame)
+        if len(radii) != 1:
+            raise RobotModelError(
+                path, f"the four feet must be spheres of one radius (got {radii})"
+            )
+        self.foot_radius = radii.pop()
+        self.wheel_in_base = np.zeros((4, 3))
+        self.wheel_radius = 0.0
+        for i, leg in enumerate(LEGS):
+            name = f"{leg}_WHEEL"
+            frame = self.model.frames[self._frame_id(path, name)]
+            if frame.parentJoint != 1:
+                raise RobotModelError(path, f"{name} must be fixed to the base")
+            self.wheel_in_base[i] = frame.placement.translation
+            geoms = [
+                o
+                for o in self.collision_model.geometryObjects
+                if self.model.frames[o.parentFrame].name == name
+            ]
+            if len(geoms) != 1 or type(geoms[0].geometry).__name__ != "Cylinder":
+                raise RobotModelError(path, f"{name} must have one cylinder collision geometry")
+            self.wheel_radius = float(geoms[0].geometry.radius)
+            self.wheel_width = float(2 * geoms[0].geometry.halfLength)
+        base = [
+            o
+            for o in self.collision_model.geometryObjects
+            if self.model.frames[o.parentFrame].name == "base"
+        ]
+        if len(base) != 1 or type(base[0].geometry).__name__ != "Box":
+            raise RobotModelError(path, "base must have one box collision geometry")
+        self.body_size = np.array(2 * base[0].geometry.halfSide)
+
+    # -- conversions ----------------------------------------------------------------------
+    def q_pin(
+        self, base_in_world: np.ndarray, quat_base_to_world: np.ndarray, joints: np.ndarray
+    ) -> np.ndarray:
+        """Pinocchio configuration vectors (N, nq) from base poses and canonical joints."""
+        base = np.atleast_2d(base_in_world)
+        quat = np.atleast_2d(quat_base_to_world)
+        joints = np.atleast_2d(joints)
+        q = np.zeros((joints.shape[0], self.model.nq))
+        q[:, :3] = base
+        q[:, 3:7] = quat
+        q[:, self.q_index] = joints
+        return q
+
+    def joints_from_pin(self, q: np.ndarray) -> np.ndarray:
+        """Canonical joint angles (N, 12) from Pinocchio configurations (N, nq)."""
+        return np.atleast_2d(q)[:, self.q_index]
+
+    @cached_property
+    def standing_mass_fraction(self) -> dict[str, float]:
+        """Mass of each body as a fraction of the total (used in the docs and tests)."""
+        return {name: m / self.mass for name, m in self._body_mass.items()}
+
+    # -- vectorised kinematics ------------------------------------------------------------
+    def kinematics(
+        self, base_in_world: np.ndarray, quat_base_to_world: np.ndarray, joints: np.ndarray
+    ) -> Kinematics:
+        """Poses of every link for N samples (see :class:`Kinematics`)."""
+        base = np.atleast_2d(np.asarray(base_in_world, dtype=float))
+        rot_base = quat_to_matrix(np.atleast_2d(quat_base_to_world))
+        joints = np.atleast_2d(np.asarray(joints, dtype=float))
+        positions = {"base": base}
+        rotations = {"base": rot_base}
+        axes = {}
+        for i, leg in enumerate(LEGS):
+            geo = self.legs[leg]
+            wheel = base + rot_base @ self.wheel_in_base[i]
+            positions[f"{leg}_WHEEL"] = wheel
+            rotations[f"{leg}_WHEEL"] = rot_base
+            parent_p, parent_r = base, rot_base
+            offsets = (geo.hip_in_base, geo.hfe_in_hip, geo.kfe_in_thigh)
+            for j, (kind, offset) in enumerate(zip(LINK_KINDS[:3], offsets, strict=True)):
+                name = geo.joints[j]
+                p = parent_p + parent_r @ offset
+                axis_local = self._axes[name]
+                r = parent_r @ _axis_rotation(axis_local, joints[:, 3 * i + j])
+                axes[name] = parent_r @ axis_local
+                positions[f"{leg}_{kind}"] = p
+                rotations[f"{leg}_{kind}"] = r
+                parent_p, parent_r = p, r
+            positions[f"{leg}_FOOT"] = parent_p + parent_r @ geo.foot_in_shank
+            rotations[f"{leg}_FOOT"] = parent_r
+        return Kinematics(positions, rotations, axes)
+
+    def com(self, kin: Kinematics) -> np.ndarray:
+        """Centre of mass (N, 3) of the whole robot [m]."""
+        total = np.zeros_like(kin.positions["base"])
+        for name, mass in self._body_mass.items():
+            total += mass * (kin.positions[name] + kin.rotations[name] @ self._body_com[name])
+        return total / self.mass
+
+    def body_coms(self, kin: Kinematics) -> dict[str, tuple[float, np.ndarray]]:
+        """Mass [kg] and world centre of mass (N, 3) of each moving body."""
+        return {
+            name: (mass, kin.positions[name] + kin.rotations[name] @ self._body_com[name])
+            for name, mass in self._body_mass.items()
+        }
+
+    def gravity_torques(self, kin: Kinematics) -> np.ndarray:
+        """Generalised gravity on the 12 joints (N, 12), canonical order [Nm].
+
+        The torque each joint must supply to hold the robot still with no contact forces:
+        g_j = sum over bodies i below j of m_i g0 ez . (a_j x (c_i - p_j)), Pinocchio's g(q).
+        """
+        bodies = self.body_coms(kin)
+        n = kin.positions["base"].shape[0]
+        out = np.zeros((n, 12))
+        for i, leg in enumerate(LEGS):
+            chain = [f"{leg}_HIP", f"{leg}_THIGH", f"{leg}_SHANK"]
+            for j, name in enumerate(self.legs[leg].joints):
+                axis = kin.axes[name]
+                origin = kin.positions[chain[j]]
+                for body in chain[j:]:
+                    mass, com = bodies[body]
+                    moment = np.cross(axis, com - origin)
+                    out[:, 3 * i + j] += mass * self.gravity * moment[:, 2]
+        return out
+
+    def foot_jacobians(self, kin: Kinematics) -> np.ndarray:
+        """d(foot centre in world)/d(leg joints): (N, 4, 3, 3), [sample, leg, xyz, joint]."""
+        n = kin.positions["base"].shape[0]
+        out = np.zeros((n, 4, 3, 3))
+        for i, leg in enumerate(LEGS):
+            foot = kin.positions[f"{leg}_FOOT"]
+            for j, (kind, name) in enumerate(
+                zip(LINK_KINDS[:3], self.legs[leg].joints, strict=True)
+            ):
+                out[:, i, :, j] = np.cross(kin.axes[name], foot - kin.positions[f"{leg}_{kind}"])
+        return out
+
+    def wheel_contacts(self, kin: Kinematics) -> np.ndarray:
+        """Lowest point of each wheel's rim (N, 4, 3): where a wheel touches level ground [m]."""
+        centres = kin.wheels()
+        axis = kin.rotations["base"][:, :, 1]  # wheel axles are along the base's y
+        down = np.array([0.0, 0.0, -1.0])
+        radial = down - (axis @ down)[:, None] * axis
+        radial /= np.linalg.norm(radial, axis=1, keepdims=True)
+        return centres + self.wheel_radius * radial[:, None, :]
+
+    # -- Pinocchio, one sample at a time --------------------------------------------------
+    def frame_position(self, q: np.ndarray, frame: str) -> np.ndarray:
+        """World position of a frame for one Pinocchio configuration (reference path)."""
+        pin.framesForwardKinematics(self.model, self.data, q)
+        return np.array(self.data.oMf[self.model.getFrameId(frame)].translation)
+
+    def pin_gravity(self, q: np.ndarray) -> np.ndarray:
+        """Pinocchio's generalised gravity on the 12 joints, canonical order [Nm]."""
+        g = pin.computeGeneralizedGravity(self.model, self.data, q)
+        return np.array(g)[self.v_index]
+
+    def pin_com(self, q: np.ndarray) -> np.ndarray:
+        """Pinocchio's centre of mass [m]."""
+        return np.array(pin.centerOfMass(self.model, self.data, q))
+
+    def __repr__(self) -> str:
+        return f"Robot({self.name!r}, {self.urdf_path})"
+
+
+__all__ = [
+    "JOINT_KINDS",
+    "JOINT_NAMES",
+    "LEGS",
+    "LINK_NAMES",
+    "Kinematics",
+    "Leg",
+    "Robot",
+    "default_urdf",
+    "pitch_quat",
+    "quat_to_matrix",
+]
