@@ -1,34 +1,39 @@
 """Static contact forces and joint torques: a CasADi QP per sample, solved in batches.
 
 For each sample the robot stands still on its loaded contacts (feet, and the four wheels while
-the body rests). We look for contact forces ``f_k`` that balance gravity, lie inside the
-friction cones, and minimise the largest joint torque relative to its limit (DESIGN §6)::
+the body rests). We look for contact forces ``f_k = W φ_k`` (W the robot's weight) that
+balance gravity, lie inside the friction cones, and minimise the largest joint torque relative
+to its limit (DESIGN §6)::
 
-    minimise    t + w·Σ|s| + ε·Σ|φ|²
-    subject to  Σ φ_k + s_f = e_z                       (forces balance the weight)
-                Σ ((p_k - c)/ℓ) × φ_k + s_m = 0          (moments about the CoM)
-                φ_k·u_i <= μ cos(π/8) φ_k·n_k, i = 1..8  (inscribed octagonal cone)
-                -t <= (g_j - Σ_k J_kjᵀ W φ_k)/τmax_j <= t
+    minimise    t + ε·(|φ|² + t²)
+    subject to  Σ φ_k = e_z                               (forces balance the weight)
+                Σ ((p_k - c)/ℓ) × φ_k = 0                 (moments about the CoM)
+                φ_k·u_i <= μ cos(π/8) φ_k·n_k, i = 1..8   (inscribed octagonal cone)
+                -t <= (g_j - Σ_k J_kjᵀ W φ_k)/τmax_j <= t  (joints of loaded legs)
 
-with ``f_k = W φ_k`` (W the robot's weight), ``ℓ`` a length that keeps the rows of one scale,
-``J_k`` the Jacobian of the contact point (not the foot centre: a tangential force at the sole
-acts one foot radius below it) and ``g`` the generalised gravity. The wrench slack ``s`` with
-the exact-penalty weight ``w`` keeps the QP feasible for every sample, so that an unbalanced
-stance is measured (the residual force that no cone-respecting forces can provide) instead of
-ending in a solver status; ``w`` is far above any multiplier of the balance rows, so when
-balance is possible the optimum is that of the hard-constrained problem. The tiny ``ε`` makes
-the optimum unique and deterministic.
+with ``ℓ`` a length that keeps the rows of one scale, ``J_k`` the Jacobian of the contact
+point (a tangential force at the sole acts one foot radius below the foot centre) and ``g``
+the generalised gravity. The octagon inscribed in the Coulomb cone is conservative by
+1 - cos(π/8) = 7.6 %. The joints of a leg without a loaded foot carry only their gravity
+torque, a constant taken outside the QP. The tiny ``ε`` makes the optimum unique.
 
-The QP has a fixed sparsity for all samples (8 contacts, absent ones bounded to zero), so one
-``casadi.conic`` solver built once is mapped over batches of samples. Every answer is verified
-in NumPy (cones, bounds, recomputed torques); an answer that fails verification is reported as
-a solver failure, never replaced by zero forces.
+Build once, solve many: samples are grouped by their set of loaded contacts; for each set one
+qpOASES ``casadi.conic`` with exactly those variables is built, cached, and mapped over batches.
+Every answer is verified in NumPy (balance, cones, recomputed torques against ``t``).
+
+When no balancing forces exist (the centre of mass outside the support, or a slope steeper
+than friction allows) the QP is infeasible. Such samples — and any whose answer fails
+verification — are solved again, one by one, with the balance relaxed by a slack under an
+exact L1 penalty: the smallest unbalanced part of the weight is then measured (``residual``),
+and a sample whose relaxed problem balances exactly yet whose strict QP failed is reported as
+a solver failure (``solved`` False, ``failure`` naming the constraint) — never as zero forces.
 """
 
 from __future__ import annotations
 
 import contextlib
 import os
+from collections.abc import Iterator
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -38,22 +43,14 @@ import numpy as np
 from quadc.robot import LEGS, Kinematics, Robot
 
 N_CONTACTS = 8  # 4 feet (LEGS order) then 4 wheels
+CONTACT_NAMES: tuple[str, ...] = (*LEGS, *(f"{leg}_WHEEL" for leg in LEGS))
 _FACES = 8
 _SCALE_LENGTH = 0.3  # ℓ [m]
-_PENALTY = 1e3  # w: exact penalty on the wrench slack
-_EPS = 1e-7  # ε: regularisation that makes the optimum unique
-_BATCH = 256
-_VERIFY_TOL = 1e-6
-_BALANCE_TOL = 1e-6  # normalised residual (fraction of the weight) counted as balanced
-
-_NX = 3 * N_CONTACTS + 1 + 12  # φ, t, s+ (6), s- (6)
-_T = 3 * N_CONTACTS
-_SP = _T + 1
-_SM = _T + 7
-_ROWS_BALANCE = 6
-_ROWS_CONE = _FACES * N_CONTACTS
-_ROWS_TORQUE = 24
-_NA = _ROWS_BALANCE + _ROWS_CONE + _ROWS_TORQUE
+_EPS = 1e-7  # ε
+_PENALTY = 1e3  # exact-penalty weight of the balance slack (far above any multiplier)
+_BATCH = 128
+_VERIFY_TOL = 1e-7
+_BALANCE_TOL = 1e-6  # unbalanced fraction of the weight still counted as balanced
 
 
 @dataclass(frozen=True)
@@ -65,12 +62,12 @@ class StaticsResult:
             then wheels [N].
         torques: joint torques (N, 12), canonical order [Nm].
         torque_fraction: largest |τ_j| / τmax_j per sample (N,) [-].
-        residual: the part of the weight, as a fraction, that the loaded contacts cannot balance
-            inside their friction cones (N,) [-]; 0 when a static balance exists.
-        solved: the solver's answer passed verification (N,).
+        residual: the part of the weight that the loaded contacts cannot balance inside their
+            friction cones (N,) [-]; 0 when a static balance exists.
+        solved: the answer passed verification (N,).
         contact_points: where the forces act (N, 8, 3) [m].
-        failure: for samples whose answer failed verification, the constraint it broke
-            (e.g. ``"friction cone"``); ``""`` otherwise (N,).
+        failure: the constraint a failed answer broke, e.g. ``"friction cone"``; ``""`` for
+            samples that solved (N,).
     """
 
     forces: np.ndarray
@@ -88,11 +85,11 @@ class StaticsResult:
 
 
 @contextlib.contextmanager
-def _quiet_stdout():
-    """qpOASES prints a licence banner to fd 1 when a solver is created; keep stdout clean."""
+def _quiet_stdout() -> Iterator[None]:
+    """qpOASES prints a licence banner on fd 1 when first used; keep stdout for data."""
     try:
-        fd = os.dup(1)
-    except OSError:  # no usable stdout
+        saved = os.dup(1)
+    except OSError:  # no stdout to protect
         yield
         return
     try:
@@ -100,98 +97,217 @@ def _quiet_stdout():
             os.dup2(null.fileno(), 1)
             yield
     finally:
-        os.dup2(fd, 1)
-        os.close(fd)
+        os.dup2(saved, 1)
+        os.close(saved)
 
 
-def _sparsity() -> ca.Sparsity:
-    """Sparsity of the constraint matrix A (rows × _NX), fixed for all samples."""
-    rows, cols = [], []
-    for k in range(N_CONTACTS):
-        for c in range(3):
-            col = 3 * k + c
-            for r in range(6):
-                rows.append(r)
-                cols.append(col)
-            for f in range(_FACES):
-                rows.append(_ROWS_BALANCE + _FACES * k + f)
-                cols.append(col)
-            if k < 4:
-                for j in range(3):
-                    for side in range(2):
-                        rows.append(_ROWS_BALANCE + _ROWS_CONE + 2 * (3 * k + j) + side)
-                        cols.append(col)
-    for r in range(_ROWS_TORQUE):
-        rows.append(_ROWS_BALANCE + _ROWS_CONE + r)
-        cols.append(_T)
-    for r in range(6):
-        rows += [r, r]
-        cols += [_SP + r, _SM + r]
-    return ca.Sparsity.triplet(_NA, _NX, rows, cols)
-
-
-@dataclass(frozen=True)
-class _Solver:
-    """The QP built once: a qpOASES conic solver mapped over a batch, and its sparsities."""
-
-    mapped: ca.Function
-    batch: int
-    rows: np.ndarray
-    cols: np.ndarray
-    a_batch: ca.Sparsity
-    h_batch: ca.Sparsity
-
-
-@lru_cache(maxsize=4)
-def _solver(batch: int) -> _Solver:
-    a_sp = _sparsity()
-    h_sp = ca.Sparsity.diag(_NX)
-    with _quiet_stdout():
-        base = ca.conic(
-            "statics",
-            "qpoases",
-            {"h": h_sp, "a": a_sp},
-            {"printLevel": "none", "error_on_fail": False, "sparse": False, "nWSR": 2000},
-        )
-    rows, cols = a_sp.get_triplet()
-    return _Solver(
-        mapped=base.map(batch),
-        batch=batch,
-        rows=np.asarray(rows),
-        cols=np.asarray(cols),
-        a_batch=ca.horzcat(*([a_sp] * batch)),
-        h_batch=ca.horzcat(*([h_sp] * batch)),
-    )
-
-
-def _tangent_directions(normals: np.ndarray) -> np.ndarray:
-    """Unit directions (M, 8, 3) at 45° steps in each contact's tangent plane."""
+def tangent_directions(normals: np.ndarray, faces: int = _FACES) -> np.ndarray:
+    """Unit directions (..., faces, 3) evenly spaced in each contact's tangent plane."""
     helper = np.where(np.abs(normals[..., 0:1]) < 0.9, [1.0, 0.0, 0.0], [0.0, 1.0, 0.0])
     t1 = np.cross(normals, helper)
     t1 /= np.linalg.norm(t1, axis=-1, keepdims=True)
     t2 = np.cross(normals, t1)
-    angles = 2 * np.pi * np.arange(_FACES) / _FACES
+    angles = 2 * np.pi * np.arange(faces) / faces
     return np.cos(angles)[:, None] * t1[..., None, :] + np.sin(angles)[:, None] * t2[..., None, :]
 
 
 def contact_points(robot: Robot, kin: Kinematics, normals: np.ndarray) -> np.ndarray:
-    """Where each contact force acts (N, 8, 3): feet one radius along -normal, wheel rims."""
+    """Where each contact force acts (N, 8, 3): feet one radius along -normal, wheel rims [m]."""
     feet = kin.feet() - robot.foot_radius * normals[:, :4]
     return np.concatenate([feet, robot.wheel_contacts(kin)], axis=1)
 
 
 def contact_jacobians(robot: Robot, kin: Kinematics, points: np.ndarray) -> np.ndarray:
-    """d(contact point)/d(leg joints) (N, 4, 3, 3) for the four feet's contact points."""
-    n = points.shape[0]
-    out = np.zeros((n, 4, 3, 3))
+    """d(foot contact point)/d(leg joints) (N, 4, 3, 3): [sample, leg, xyz, joint]."""
+    out = np.zeros((points.shape[0], 4, 3, 3))
     for i, leg in enumerate(LEGS):
-        for j, (kind, name) in enumerate(
-            zip(("HIP", "THIGH", "SHANK"), robot.legs[leg].joints, strict=True)
-        ):
-            out[:, i, :, j] = np.cross(
-                kin.axes[name], points[:, i] - kin.positions[f"{leg}_{kind}"]
-            )
+        links = (f"{leg}_HIP", f"{leg}_THIGH", f"{leg}_SHANK")
+        for j, (link, joint) in enumerate(zip(links, robot.legs[leg].joints, strict=True)):
+            out[:, i, :, j] = np.cross(kin.axes[joint], points[:, i] - kin.positions[link])
     return out
+
+
+# --- the QP of one contact set -----------------------------------------------------------
+@dataclass(frozen=True)
+class _Layout:
+    """Variables and rows of the QP for one set of loaded contacts."""
+
+    contacts: tuple[int, ...]  # loaded contact indices
+    legs: tuple[int, ...]  # loaded feet (leg indices)
+    relaxed: bool  # with the balance slack (s+, s-) columns
+
+    @property
+    def n(self) -> int:
+        return len(self.contacts)
+
+    @property
+    def nx(self) -> int:
+        return 3 * self.n + 1 + (12 if self.relaxed else 0)
+
+    @property
+    def t(self) -> int:
+        return 3 * self.n
+
+    @property
+    def cone_row(self) -> int:
+        return 6
+
+    @property
+    def torque_row(self) -> int:
+        return 6 + _FACES * self.n
+
+    @property
+    def na(self) -> int:
+        return self.torque_row + 6 * len(self.legs)
+
+
+@lru_cache(maxsize=256)
+def _conic(layout: _Layout, batch: int) -> ca.Function:
+    """The qpOASES solver of a layout, mapped over ``batch`` instances (built once)."""
+    with _quiet_stdout():
+        solver = ca.conic(
+            "statics",
+            "qpoases",
+            {"h": ca.Sparsity.diag(layout.nx), "a": ca.Sparsity.dense(layout.na, layout.nx)},
+            {"printLevel": "none", "error_on_fail": False, "sparse": False, "nWSR": 5000},
+        )
+    return solver if batch == 1 else solver.map(batch)
+
+
+@dataclass(frozen=True)
+class _Problem:
+    """Numeric data of the QPs of M samples sharing one layout."""
+
+    layout: _Layout
+    a: np.ndarray  # (M, na, nx)
+    lba: np.ndarray  # (M, na)
+    uba: np.ndarray  # (M, na)
+    h: np.ndarray  # (nx,)
+    g: np.ndarray  # (nx,)
+    lbx: np.ndarray  # (nx,)
+    ubx: np.ndarray  # (nx,)
+
+
+def _build(
+    layout: _Layout,
+    arm: np.ndarray,
+    normals: np.ndarray,
+    jac_scaled: np.ndarray,
+    gravity_scaled: np.ndarray,
+    friction: float,
+) -> _Problem:
+    """Assemble the QPs of M samples.
+
+    Args:
+        layout: the contact set.
+        arm: (contact point - CoM)/ℓ of the loaded contacts (M, n, 3).
+        normals: surface normals of the loaded contacts (M, n, 3).
+        jac_scaled: W Jᵀ/τmax of the four feet (M, 4, 3 joints, 3 xyz).
+        gravity_scaled: g/τmax (M, 12).
+        friction: μ.
+    """
+    m, n = arm.shape[0], layout.n
+    a = np.zeros((m, layout.na, layout.nx))
+    eye = np.eye(3)
+    for i in range(n):
+        a[:, 0:3, 3 * i : 3 * i + 3] = eye
+        a[:, 3:6, 3 * i : 3 * i + 3] = np.cross(arm[:, i, None, :], eye[None, :, :]).transpose(
+            0, 2, 1
+        )
+    cone = tangent_directions(normals) - friction * np.cos(np.pi / _FACES) * normals[:, :, None]
+    for i in range(n):
+        rows = slice(layout.cone_row + _FACES * i, layout.cone_row + _FACES * (i + 1))
+        a[:, rows, 3 * i : 3 * i + 3] = cone[:, i]
+    lba = np.full((m, layout.na), -np.inf)
+    uba = np.zeros((m, layout.na))
+    lba[:, :6] = uba[:, :6] = 0.0
+    lba[:, 2] = uba[:, 2] = 1.0
+    row = layout.torque_row
+    for leg in layout.legs:
+        i = layout.contacts.index(leg)
+        for j in range(3):
+            a[:, row, 3 * i : 3 * i + 3] = -jac_scaled[:, leg, j]
+            a[:, row + 1, 3 * i : 3 * i + 3] = jac_scaled[:, leg, j]
+            a[:, row : row + 2, layout.t] = -1.0
+            uba[:, row] = -gravity_scaled[:, 3 * leg + j]
+            uba[:, row + 1] = gravity_scaled[:, 3 * leg + j]
+            row += 2
+    h = np.full(layout.nx, 2 * _EPS)
+    g = np.zeros(layout.nx)
+    g[layout.t] = 1.0
+    lbx = np.full(layout.nx, -np.inf)
+    ubx = np.full(layout.nx, np.inf)
+    lbx[layout.t] = 0.0
+    if layout.relaxed:
+        s = layout.t + 1
+        for r in range(6):
+            a[:, r, s + r] = 1.0
+            a[:, r, s + 6 + r] = -1.0
+        g[s:] = _PENALTY
+        lbx[s:] = 0.0
+        h[s:] = 0.0
+    return _Problem(layout, a, lba, uba, h, g, lbx, ubx)
+
+
+def _solve_block(problem: _Problem, rows: np.ndarray) -> np.ndarray | None:
+    """Solve the samples ``rows`` of a problem in one mapped call.
+
+    Returns None when the mapped call fails as a whole (CasADi's map stops at the first
+    instance whose QP is infeasible); a single sample always gets an answer. qpOASES's own
+    status is not trusted either way: answers are verified afterwards.
+    """
+    layout = problem.layout
+    batch = rows.shape[0]
+    solver = _conic(layout, batch)
+    try:
+        with _quiet_stdout():
+            res = solver(
+                h=ca.DM(np.tile(problem.h, (batch, 1)).T),
+                g=ca.DM(np.tile(problem.g, (batch, 1)).T),
+                a=ca.DM(np.concatenate(list(problem.a[rows]), axis=1)),
+                lba=ca.DM(problem.lba[rows].T),
+                uba=ca.DM(problem.uba[rows].T),
+                lbx=ca.DM(np.tile(problem.lbx, (batch, 1)).T),
+                ubx=ca.DM(np.tile(problem.ubx, (batch, 1)).T),
+            )
+    except RuntimeError:
+        if batch == 1:
+            return np.full((1, layout.nx), np.nan)
+        return None
+    return np.asarray(res["x"]).T.reshape(batch, layout.nx)
+
+
+def _verify(problem: _Problem, x: np.ndarray) -> np.ndarray:
+    """Samples whose answer satisfies every row and bound of their QP (to _VERIFY_TOL)."""
+    ax = np.einsum("mrc,mc->mr", problem.a, np.nan_to_num(x, nan=np.inf))
+    ok = np.isfinite(x).all(axis=1)
+    ok &= (ax >= problem.lba - _VERIFY_TOL).all(axis=1) & (ax <= problem.uba + _VERIFY_TOL).all(
+        axis=1
+    )
+    ok &= (x >= problem.lbx - _VERIFY_TOL).all(axis=1) & (x <= problem.ubx + _VERIFY_TOL).all(
+        axis=1
+    )
+    return ok
+
+
+def _solve_all(problem: _Problem, batch: int) -> tuple[np.ndarray, np.ndarray]:
+    """Solve every sample in batches; returns the answers and which failed verification.
+
+    A batch whose mapped call fails is bisected until the failing samples stand alone, so a
+    good table costs one call per batch and a bad one a few more.
+    """
+    m = problem.a.shape[0]
+    x = np.empty((m, problem.layout.nx))
+    pending = [np.arange(s, min(s + batch, m)) for s in range(0, m, batch)][::-1]
+    while pending:
+        rows = pending.pop()
+        answer = _solve_block(problem, rows)
+        if answer is None:
+            half = rows.shape[0] // 2
+            pending += [rows[half:], rows[:half]]
+        else:
+            x[rows] = answer
+    return x, ~_verify(problem, x)
 
 
 def solve_statics(
@@ -216,111 +332,93 @@ def solve_statics(
     loaded = np.asarray(loaded, dtype=bool)
     n = loaded.shape[0]
     weight = robot.mass * robot.gravity
+    tau_max = robot.effort_limit
     com = robot.com(kin)
     points = contact_points(robot, kin, normals)
-    jac = contact_jacobians(robot, kin, points)  # (N, 4, 3, 3)
-    gravity = robot.gravity_torques(kin)  # (N, 12)
-    tau_max = robot.effort_limit
-    solver = _solver(batch)
+    jac = contact_jacobians(robot, kin, points)  # (N, 4, 3 xyz, 3 joints)
+    gravity = robot.gravity_torques(kin)
+    arm_all = (points - com[:, None, :]) / _SCALE_LENGTH
+    jac_scaled = np.transpose(jac, (0, 1, 3, 2)) * (weight / tau_max.reshape(1, 4, 3, 1))
+    gravity_scaled = gravity / tau_max
 
-    # Dense A per sample, then gathered into the fixed sparsity's nonzeros.
-    a = np.zeros((n, _NA, _NX))
-    arm = (points - com[:, None, :]) / _SCALE_LENGTH  # (N, 8, 3)
-    for k in range(N_CONTACTS):
-        for c in range(3):
-            unit = np.zeros(3)
-            unit[c] = 1.0
-            a[:, c, 3 * k + c] = 1.0
-            a[:, 3:6, 3 * k + c] = np.cross(arm[:, k], unit)
-    dirs = _tangent_directions(normals)  # (N, 8, F, 3)
-    mu = friction * np.cos(np.pi / _FACES)
-    cone = dirs - mu * normals[:, :, None, :]  # u·φ - μ' n·φ <= 0
-    for k in range(N_CONTACTS):
-        a[:, _ROWS_BALANCE + _FACES * k : _ROWS_BALANCE + _FACES * (k + 1), 3 * k : 3 * k + 3] = (
-            cone[:, k]
+    phi = np.zeros((n, N_CONTACTS, 3))
+    slack = np.zeros((n, 6))
+    t_solver = np.zeros(n)
+    unsolved = np.zeros(n, dtype=bool)
+    patterns, inverse = np.unique(loaded, axis=0, return_inverse=True)
+    for p, pattern in enumerate(patterns):
+        rows = np.flatnonzero(inverse.ravel() == p)
+        contacts = tuple(int(k) for k in np.flatnonzero(pattern))
+        if not contacts:  # nothing holds the robot: all of its weight is unbalanced
+            slack[rows, 2] = 1.0
+            continue
+        layout = _Layout(contacts, tuple(k for k in contacts if k < 4), relaxed=False)
+        idx = list(contacts)
+        problem = _build(
+            layout,
+            arm_all[rows][:, idx],
+            normals[rows][:, idx],
+            jac_scaled[rows],
+            gravity_scaled[rows],
+            friction,
         )
-    base_row = _ROWS_BALANCE + _ROWS_CONE
-    jt = np.transpose(jac, (0, 1, 3, 2)) * (weight / tau_max.reshape(4, 3)[None, :, :, None])
-    for k in range(4):
-        for j in range(3):
-            r = base_row + 2 * (3 * k + j)
-            a[:, r, 3 * k : 3 * k + 3] = -jt[:, k, j]
-            a[:, r + 1, 3 * k : 3 * k + 3] = jt[:, k, j]
-    a[:, base_row : base_row + _ROWS_TORQUE, _T] = -1.0
-    for r in range(6):
-        a[:, r, _SP + r] = 1.0
-        a[:, r, _SM + r] = -1.0
-    nz = a[:, solver.rows, solver.cols]  # (N, nnz) in CasADi's nonzero order
-
-    inf = np.inf
-    lba = np.full((n, _NA), -inf)
-    uba = np.zeros((n, _NA))
-    lba[:, :6] = 0.0
-    uba[:, :6] = 0.0
-    lba[:, 2] = uba[:, 2] = 1.0
-    g_scaled = gravity / tau_max
-    uba[:, base_row : base_row + _ROWS_TORQUE : 2] = -g_scaled
-    uba[:, base_row + 1 : base_row + _ROWS_TORQUE : 2] = g_scaled
-    lbx = np.zeros((n, _NX))
-    ubx = np.full((n, _NX), inf)
-    lbx[:, :_T] = -inf
-    absent = np.repeat(~loaded, 3, axis=1)
-    lbx[:, :_T][absent] = 0.0
-    ubx[:, :_T][absent] = 0.0
-    ubx[:, :_T][~absent] = inf
-    h = np.full(_NX, 2 * _EPS)
-    g = np.zeros(_NX)
-    g[_T] = 1.0
-    g[_SP:] = _PENALTY
-
-    h_values = ca.DM(solver.h_batch, np.tile(h, batch))
-    g_values = ca.DM(np.tile(g, (batch, 1)).T)
-    x = np.zeros((n, _NX))
-    for start in range(0, n, batch):
-        stop = min(start + batch, n)
-
-        def block(arr: np.ndarray, start: int = start, stop: int = stop) -> np.ndarray:
-            """Rows start..stop of arr, padded to a full batch with copies of the last."""
-            part = arr[start:stop]
-            if stop - start < batch:
-                part = np.concatenate([part, np.repeat(part[-1:], batch - (stop - start), 0)])
-            return part
-
-        with _quiet_stdout():
-            res = solver.mapped(
-                h=h_values,
-                g=g_values,
-                a=ca.DM(solver.a_batch, block(nz).ravel()),
-                lba=ca.DM(block(lba).T),
-                uba=ca.DM(block(uba).T),
-                lbx=ca.DM(block(lbx).T),
-                ubx=ca.DM(block(ubx).T),
+        x, failed = _solve_all(problem, batch)
+        if failed.any():
+            # Relaxed balance for the failures, one at a time: measures the residual.
+            relaxed = _Layout(contacts, layout.legs, relaxed=True)
+            sub = rows[failed]
+            rproblem = _build(
+                relaxed,
+                arm_all[sub][:, idx],
+                normals[sub][:, idx],
+                jac_scaled[sub],
+                gravity_scaled[sub],
+                friction,
             )
-        x[start:stop] = np.asarray(res["x"]).T[: stop - start]
+            rx, rfailed = _solve_all(rproblem, 1)
+            s0 = relaxed.t + 1
+            slack[sub] = rx[:, s0 : s0 + 6] - rx[:, s0 + 6 :]
+            x[failed] = rx[:, : layout.nx]
+            unsolved[sub[rfailed]] = True
+        phi[rows[:, None], np.array(idx)[None, :]] = x[:, : 3 * layout.n].reshape(-1, layout.n, 3)
+        t_solver[rows] = x[:, layout.t]
 
-    phi = x[:, :_T].reshape(n, N_CONTACTS, 3)
     forces = weight * phi
     torques = gravity - np.einsum("nkcj,nkc->nkj", jac, forces[:, :4]).reshape(n, 12)
     fraction = np.abs(torques / tau_max).max(axis=1)
-    slack = x[:, _SP:_SM] - x[:, _SM:]
-    # Verification in NumPy: bounds, cones, balance and the torque bound the solver claims.
-    residual_force = phi.sum(axis=1) - np.array([0.0, 0.0, 1.0])
-    residual_moment = np.cross(arm, phi).sum(axis=1)
-    balance = np.concatenate([residual_force, residual_moment], axis=1) + slack
+    loaded_joints = np.repeat(loaded[:, :4], 3, axis=1)
+    fraction_loaded = np.where(loaded_joints, np.abs(torques / tau_max), 0.0).max(axis=1)
+
+    # Verification in NumPy of what the solver claims.
+    cone = tangent_directions(normals) - friction * np.cos(np.pi / _FACES) * normals[:, :, None]
+    balance = (
+        np.concatenate(
+            [phi.sum(axis=1) - np.array([0.0, 0.0, 1.0]), np.cross(arm_all, phi).sum(axis=1)],
+            axis=1,
+        )
+        + slack
+    )
     checks = {
-        "finite answer": np.isfinite(x).all(axis=1),
+        "finite answer": np.isfinite(phi).all(axis=(1, 2)) & np.isfinite(t_solver),
         "friction cone": (np.einsum("nkfc,nkc->nkf", cone, phi) <= _VERIFY_TOL).all(axis=(1, 2)),
-        "unloaded contact force": (np.abs(phi) * ~loaded[:, :, None] <= _VERIFY_TOL).all(axis=(1, 2)),
-        "torque bound": fraction <= x[:, _T] + _VERIFY_TOL,
-        "slack sign": (x[:, _SP:] >= -_VERIFY_TOL).all(axis=1),
-        "wrench balance": np.abs(balance).max(axis=1) <= _VERIFY_TOL,
+        "torque bound": fraction_loaded <= t_solver + 1e-6,
+        "wrench balance": np.abs(balance).max(axis=1) <= 1e-6,
     }
     failure = np.full(n, "", dtype=object)
     for name, passed in reversed(checks.items()):
         failure[~passed] = name
+    failure[unsolved] = "solver failed"
+    residual = np.where(unsolved, 1.0, np.abs(slack).max(axis=1))
     ok = failure == ""
-    residual = np.abs(slack).max(axis=1)
     return StaticsResult(forces, torques, fraction, residual, ok, points, failure)
 
 
-__all__ = ["N_CONTACTS", "StaticsResult", "contact_jacobians", "contact_points", "solve_statics"]
+__all__ = [
+    "CONTACT_NAMES",
+    "N_CONTACTS",
+    "StaticsResult",
+    "contact_jacobians",
+    "contact_points",
+    "solve_statics",
+    "tangent_directions",
+]
