@@ -1,0 +1,956 @@
+"""Physics replay of a Trajectory in MuJoCo: the second, independent opinion (DESIGN §6).
+
+The paper simulated every task in V-REP with the Newton engine before it played the joint
+angles on the robot (paper §V). quadc's checker is quasi-static; this module replays a table
+with contacts, friction and torque-limited actuators, on a scene built from the same
+:class:`~quadc.terrain.Terrain` the checker uses, and reports whether the table really carries
+the robot where the plan says it goes.
+
+The model (:func:`build_model`):
+
+- The robot is ``robot.urdf_path`` loaded through :class:`mujoco.MjSpec`, with a free joint on
+  ``base`` and static bodies kept (``fusestatic = False``), so that the feet and wheels are
+  bodies of their own and every geom is named by the link it belongs to. Joints are matched
+  by name to :data:`~quadc.robot.JOINT_NAMES`; MuJoCo's file order is never relied on.
+- One position servo per joint, ``tau = kp (q_ref - q) + kv (qd_ref - qd)``, clamped to the
+  URDF effort (61 Nm). The velocity feed-forward ``qd_ref`` (the table's slope) enters through
+  the servo's set point, ``ctrl = q_ref + kv / kp · qd_ref``, so that the damping stays in
+  MuJoCo's implicit integration. :data:`KP`, :data:`KV` and :data:`ARMATURE` give the reasons
+  for their values. MuJoCo drops the URDF velocity limits; the checker owns those.
+- The course is :meth:`Terrain.boxes` as static box geoms in the world body, stones included,
+  laid from the mission's seed or from ``seed``. Feet, wheels and terrain share the mission's
+  Coulomb friction (MuJoCo takes the larger of two geoms' coefficients; every geom gets the
+  same one), with elliptic friction cones.
+- Collisions between a body and its parent are excluded (MuJoCo's rule, as the checker's
+  "adjacent links"); every other robot–robot pair collides, and such a contact is reported.
+
+The replay (:func:`simulate`): the robot is put at the table's first row, held there for
+``settle_s`` while the contacts load, then the table is played (the set points interpolated
+linearly at every physics step), then the last row is held for ``hold_s``. Times in the report
+are table times: the settle runs from ``-settle_s`` to 0 and the hold after the table's end.
+
+Tracking errors compare the simulated base pose directly with the table's base pose, which is
+where the plan thinks the body is, over the whole run. The verdict (:attr:`SimReport.ok`):
+the final body x within :data:`GOAL_TOLERANCE` of the goal, position tracking within
+:data:`POSITION_TOLERANCE`, attitude within :data:`ATTITUDE_TOLERANCE_DEG`, no fall, and no
+link other than a foot touching the terrain (the wheels and the body may while the table says
+the body rests, ``body_contact`` = 1, or the configuration is ``sprawling``), and no two links
+of the robot touching.
+
+MuJoCo is the ``sim`` extra (``pip install quadc[sim]``); it is imported here only, and its
+absence raises :class:`SimulatorUnavailableError`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import os
+import time as _time
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from quadc.exceptions import InputError, QuadcError
+from quadc.limits import DEFAULT_THRESHOLDS
+from quadc.mission import Stones
+from quadc.robot import JOINT_NAMES, Robot, quat_to_matrix
+from quadc.terrain import Box, Terrain
+
+if TYPE_CHECKING:
+    from quadc.trajectory import Trajectory
+
+# --- the servos ----------------------------------------------------------------------------
+#: Position gain of every joint servo [Nm/rad]. A knee of a three-leg stance carries up to
+#: ~45 Nm, so the static error stays below 0.015 rad and the body sags ~4 mm below the plan
+#: while standing. Softer servos let the body sag and sway enough that feet slip: at 1000 a
+#: crawl of 0.2 m on level ground covers only 0.085 m, at 3000 it covers 0.198 m. Stiffer
+#: ones change nothing once a foot that lands early drives its servo into the 61 Nm limit.
+KP = 3000.0
+#: Velocity gain of every joint servo [Nm·s/rad]: with the armature and a leg's inertia about
+#: its joint (~0.1 kg·m²) the servo is about critically damped, 2·sqrt(kp·I) ≈ 35.
+KV = 40.0
+#: Armature of every joint [kg·m²]: the reflected rotor inertia of a geared module, rotor
+#: inertia ~5e-6 kg·m² times a gear ratio of 100 squared. It also keeps the light hip and
+#: shank links numerically stiff enough for the 2 ms step.
+ARMATURE = 0.05
+#: Physics step [s], with ``implicitfast``. At 1 ms the standing and crawling tables give the
+#: same errors to 0.5 mm, at 4 ms to 1 mm; 2 ms keeps a factor of two in hand for the hard
+#: impacts of feet on edges and stones (the contacts' 20 ms time constant wants at least two
+#: steps; MuJoCo's servos and contacts stay stable at 2 ms with kp = 3000).
+DEFAULT_TIMESTEP = 0.002
+#: Time the first row is held before the replay, while the contacts load [s].
+SETTLE_S = 0.5
+#: Time the last row is held after the replay [s]: a robot that is falling shows it here.
+HOLD_S = 0.5
+
+# --- the verdict ---------------------------------------------------------------------------
+#: Largest |final body x - goal x| of a successful replay [m] (issue 7).
+GOAL_TOLERANCE = 0.15
+#: Largest distance of the simulated body from the planned one [m].
+POSITION_TOLERANCE = 0.15
+#: Largest rotation of the simulated body from the planned one [deg].
+ATTITUDE_TOLERANCE_DEG = 15.0
+#: A fall: the body more than this below the planned height [m] ...
+FALL_DROP = 0.2
+#: ... or its up axis tilted more than this from the planned one (roll and pitch) [deg].
+FALL_TILT_DEG = 45.0
+#: After a fall the replay goes on this long, then stops [s]: nothing after it matters.
+AFTER_FALL_S = 0.5
+#: Contacts of the wheels and the body count as expected this long before and after a row
+#: that says the body rests [s]: the body touches down a little before or after the plan.
+BODY_CONTACT_GRACE_S = 0.1
+#: Detections of one contact pair closer than this are one interval [s].
+CONTACT_MERGE_GAP_S = 0.02
+#: Frames per second of a ``video``.
+VIDEO_FPS = 30
+
+_GEOM_TERRAIN, _GEOM_FOOT, _GEOM_WHEEL, _GEOM_BASE, _GEOM_LINK = range(5)
+_TERRAIN_RGBA = {
+    "ground": (0.55, 0.6, 0.55, 1.0),
+    "sand": (0.85, 0.75, 0.5, 1.0),
+    "stone": (0.5, 0.45, 0.4, 1.0),
+    "case_wall": (0.6, 0.45, 0.3, 1.0),
+    "stones_case": (0.6, 0.45, 0.3, 1.0),
+    "hole": (0.2, 0.2, 0.2, 1.0),
+}
+_DEFAULT_RGBA = (0.7, 0.7, 0.65, 1.0)
+
+
+class SimulatorUnavailableError(QuadcError):
+    """MuJoCo (the ``sim`` extra) is not installed: exit 2, with how to install it."""
+
+    exit_code = 2
+
+    def __init__(self, detail: str) -> None:
+        self.detail = detail
+        super().__init__(
+            f"the physics replay needs MuJoCo, which is not available ({detail}); "
+            "install it with `pip install quadc[sim]`"
+        )
+
+
+class SimInputError(InputError):
+    """The table cannot be replayed on this robot or terrain (exit 2)."""
+
+
+def _mujoco() -> Any:
+    """Import MuJoCo, with offscreen EGL rendering when there is no display."""
+    if "MUJOCO_GL" not in os.environ and not os.environ.get("DISPLAY"):
+        os.environ["MUJOCO_GL"] = "egl"
+    try:
+        import mujoco
+    except ImportError as err:
+        raise SimulatorUnavailableError(str(err)) from err
+    return mujoco
+
+
+# --- quaternions ---------------------------------------------------------------------------
+def quat_xyzw_to_wxyz(quat: np.ndarray) -> np.ndarray:
+    """Quaternions (..., 4) from the tables' x, y, z, w order to MuJoCo's w, x, y, z."""
+    q = np.asarray(quat, dtype=float)
+    return q[..., [3, 0, 1, 2]]
+
+
+def quat_wxyz_to_xyzw(quat: np.ndarray) -> np.ndarray:
+    """Quaternions (..., 4) from MuJoCo's w, x, y, z order to the tables' x, y, z, w."""
+    q = np.asarray(quat, dtype=float)
+    return q[..., [1, 2, 3, 0]]
+
+
+def matrix_to_quat_wxyz(rotation: np.ndarray) -> np.ndarray:
+    """Unit quaternion w, x, y, z (w ≥ 0) of a rotation matrix (3, 3) (Shepperd's method)."""
+    r = np.asarray(rotation, dtype=float)
+    trace = r[0, 0] + r[1, 1] + r[2, 2]
+    if trace > 0:
+        s = 2.0 * math.sqrt(trace + 1.0)
+        q = np.array(
+            [0.25 * s, (r[2, 1] - r[1, 2]) / s, (r[0, 2] - r[2, 0]) / s, (r[1, 0] - r[0, 1]) / s]
+        )
+    elif r[0, 0] > r[1, 1] and r[0, 0] > r[2, 2]:
+        s = 2.0 * math.sqrt(1.0 + r[0, 0] - r[1, 1] - r[2, 2])
+        q = np.array(
+            [(r[2, 1] - r[1, 2]) / s, 0.25 * s, (r[0, 1] + r[1, 0]) / s, (r[0, 2] + r[2, 0]) / s]
+        )
+    elif r[1, 1] > r[2, 2]:
+        s = 2.0 * math.sqrt(1.0 + r[1, 1] - r[0, 0] - r[2, 2])
+        q = np.array(
+            [(r[0, 2] - r[2, 0]) / s, (r[0, 1] + r[1, 0]) / s, 0.25 * s, (r[1, 2] + r[2, 1]) / s]
+        )
+    else:
+        s = 2.0 * math.sqrt(1.0 + r[2, 2] - r[0, 0] - r[1, 1])
+        q = np.array(
+            [(r[1, 0] - r[0, 1]) / s, (r[0, 2] + r[2, 0]) / s, (r[1, 2] + r[2, 1]) / s, 0.25 * s]
+        )
+    q /= np.linalg.norm(q)
+    return q if q[0] >= 0 else -q
+
+
+# --- stone layouts -------------------------------------------------------------------------
+def stone_seeds(terrain: Terrain) -> tuple[int, ...]:
+    """Seeds of the terrain's stones cases, in course order (empty without stones)."""
+    return tuple(s.seed for s in terrain.segments if isinstance(s, Stones))
+
+
+def alternate_seed(terrain: Terrain) -> int | None:
+    """A stone layout other than the planned one: the first case's seed + 1 (None: no stones).
+
+    The crawling gait must not depend on where the stones lie (DESIGN §3), so a table is
+    replayed on this layout as well as on the planned one.
+    """
+    seeds = stone_seeds(terrain)
+    if not seeds:
+        return None
+    return (seeds[0] + 1) % (2**63)
+
+
+def with_stone_seed(terrain: Terrain, seed: int | None) -> Terrain:
+    """The same course with every stones case laid from ``seed`` (``terrain`` itself if None).
+
+    Raises:
+        SimInputError: the seed is not an integer in 0 .. 2^63 - 1.
+    """
+    if seed is None or not stone_seeds(terrain):
+        return terrain
+    if (
+        isinstance(seed, bool)
+        or not isinstance(seed, int | np.integer)
+        or not (0 <= int(seed) < 2**63)
+    ):
+        raise SimInputError(f"a stone seed must be an integer in 0 .. 2^63 - 1 (got {seed!r})")
+    segments = [
+        dataclasses.replace(s, seed=int(seed)) if isinstance(s, Stones) else s
+        for s in terrain.segments
+    ]
+    return Terrain(segments, start_x=terrain.start_x, goal_x=terrain.goal_x)
+
+
+# --- the model -----------------------------------------------------------------------------
+@dataclass(frozen=True, eq=False)
+class SimModel:
+    """A compiled MuJoCo scene and the maps from quadc's names to MuJoCo's indices.
+
+    Attributes:
+        model: the compiled ``mujoco.MjModel``.
+        joint_names: :data:`~quadc.robot.JOINT_NAMES`, the order of the arrays below.
+        qpos_adr: index of each joint in ``qpos`` (12,).
+        dof_adr: index of each joint in ``qvel`` (12,).
+        actuator_ids: the servo of each joint (12,).
+        effort: the servos' force limits, from the URDF (12,) [Nm].
+        base_body: body id of ``base``.
+        base_qpos_adr: first ``qpos`` index of the base's free joint (position, then w, x, y, z).
+        geom_link: robot geom id → link name.
+        terrain_geoms: terrain geom id → the :class:`~quadc.terrain.Box` it was made from.
+        excluded_pairs: robot body pairs that never collide (each body and its parent).
+        kp: servo position gain [Nm/rad].
+        kv: servo velocity gain [Nm·s/rad].
+        armature: joint armature [kg·m²].
+        friction: Coulomb friction of every contact [-].
+        timestep: physics step [s].
+        stone_seeds: seeds the stones were laid from.
+    """
+
+    model: Any
+    joint_names: tuple[str, ...]
+    qpos_adr: np.ndarray
+    dof_adr: np.ndarray
+    actuator_ids: np.ndarray
+    effort: np.ndarray
+    base_body: int
+    base_qpos_adr: int
+    geom_link: dict[int, str]
+    terrain_geoms: dict[int, Box]
+    excluded_pairs: tuple[tuple[str, str], ...]
+    kp: float
+    kv: float
+    armature: float
+    friction: float
+    timestep: float
+    stone_seeds: tuple[int, ...]
+    geom_role: np.ndarray = field(repr=False)
+
+
+def _positive(name: str, value: float) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float | np.floating):
+        raise SimInputError(f"{name} must be a number (got {value!r})")
+    if not (math.isfinite(value) and value > 0):
+        raise SimInputError(f"{name} must be finite and > 0 (got {value!r})")
+    return float(value)
+
+
+def build_model(
+    robot: Robot,
+    terrain: Terrain,
+    *,
+    friction: float = DEFAULT_THRESHOLDS.friction,
+    timestep: float = DEFAULT_TIMESTEP,
+    kp: float = KP,
+    kv: float = KV,
+    armature: float = ARMATURE,
+) -> SimModel:
+    """Build the MuJoCo scene: the robot from its URDF, servos, and the course's boxes.
+
+    Args:
+        robot: the robot; its URDF file is loaded.
+        terrain: the course (its stones laid as they are in it; see :func:`with_stone_seed`).
+        friction: Coulomb friction of feet, wheels, links and terrain [-].
+        timestep: physics step [s].
+        kp: servo position gain [Nm/rad].
+        kv: servo velocity gain [Nm·s/rad].
+        armature: joint armature [kg·m²].
+
+    Raises:
+        SimulatorUnavailableError: MuJoCo is not installed.
+        SimInputError: a parameter is not positive, or MuJoCo cannot use the URDF.
+    """
+    mujoco = _mujoco()
+    friction = _positive("friction", friction)
+    timestep = _positive("timestep", timestep)
+    kp = _positive("kp", kp)
+    kv = _positive("kv", kv)
+    armature = _positive("armature", armature)
+    try:
+        spec = mujoco.MjSpec.from_file(str(robot.urdf_path))
+    except ValueError as err:
+        raise SimInputError(f"{robot.urdf_path}: MuJoCo cannot load the URDF: {err}") from err
+    spec.compiler.fusestatic = False
+    spec.compiler.discardvisual = True
+    spec.modelname = f"{robot.name}_replay"
+    free = spec.body("base").add_freejoint()
+    free.name = "base_free"
+    spec.option.timestep = timestep
+    spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+    spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
+
+    effort = np.asarray(robot.effort_limit, dtype=float)
+    for name, limit in zip(JOINT_NAMES, effort, strict=True):
+        joint = spec.joint(name)
+        if joint is None:
+            raise SimInputError(f"{robot.urdf_path}: MuJoCo finds no joint {name}")
+        joint.armature = armature
+        act = spec.add_actuator()
+        act.name = name
+        act.target = name
+        act.trntype = mujoco.mjtTrn.mjTRN_JOINT
+        act.set_to_position(kp=kp, kv=kv)
+        act.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
+        act.forcerange = [-float(limit), float(limit)]
+
+    for geom in spec.geoms:
+        geom.friction = [friction, 0.005, 0.0001]
+
+    boxes = terrain.boxes()
+    world = spec.worldbody
+    for i, box in enumerate(boxes):
+        g = world.add_geom()
+        g.name = f"terrain_{i}_{box.kind}"
+        g.type = mujoco.mjtGeom.mjGEOM_BOX
+        g.size = [float(v) for v in box.half_extents]
+        g.pos = [float(v) for v in box.center]
+        g.quat = [float(v) for v in matrix_to_quat_wxyz(box.rotation)]
+        g.friction = [friction, 0.005, 0.0001]
+        g.rgba = list(_TERRAIN_RGBA.get(box.kind, _DEFAULT_RGBA))
+    light = world.add_light()
+    light.pos = [0.0, 0.0, 5.0]
+    light.dir = [0.0, 0.3, -1.0]
+    spec.visual.global_.offwidth = 1280
+    spec.visual.global_.offheight = 720
+
+    try:
+        model = spec.compile()
+    except ValueError as err:
+        raise SimInputError(f"{robot.urdf_path}: MuJoCo cannot compile the scene: {err}") from err
+
+    qpos_adr = np.array([model.joint(n).qposadr[0] for n in JOINT_NAMES])
+    dof_adr = np.array([model.joint(n).dofadr[0] for n in JOINT_NAMES])
+    actuator_ids = np.array([model.actuator(n).id for n in JOINT_NAMES])
+    base_body = model.body("base").id
+    geom_link: dict[int, str] = {}
+    terrain_geoms: dict[int, Box] = {}
+    role = np.full(model.ngeom, _GEOM_TERRAIN, dtype=np.int64)
+    for gid in range(model.ngeom):
+        body = int(model.geom_bodyid[gid])
+        if body == 0:
+            name = model.geom(gid).name
+            terrain_geoms[gid] = boxes[int(name.split("_")[1])]
+            continue
+        link = model.body(body).name
+        geom_link[gid] = link
+        if link.endswith("_FOOT"):
+            role[gid] = _GEOM_FOOT
+        elif link.endswith("_WHEEL"):
+            role[gid] = _GEOM_WHEEL
+        elif link == "base":
+            role[gid] = _GEOM_BASE
+        else:
+            role[gid] = _GEOM_LINK
+    excluded = tuple(
+        (model.body(int(model.body_parentid[b])).name, model.body(b).name)
+        for b in range(2, model.nbody)
+    )
+    return SimModel(
+        model=model,
+        joint_names=JOINT_NAMES,
+        qpos_adr=qpos_adr,
+        dof_adr=dof_adr,
+        actuator_ids=actuator_ids,
+        effort=effort,
+        base_body=base_body,
+        base_qpos_adr=int(model.joint("base_free").qposadr[0]),
+        geom_link=geom_link,
+        terrain_geoms=terrain_geoms,
+        excluded_pairs=excluded,
+        kp=kp,
+        kv=kv,
+        armature=armature,
+        friction=friction,
+        timestep=timestep,
+        stone_seeds=stone_seeds(terrain),
+        geom_role=role,
+    )
+
+
+# --- the report ----------------------------------------------------------------------------
+@dataclass(frozen=True)
+class ContactInterval:
+    """An unexpected contact, over the interval it lasted.
+
+    Attributes:
+        link: the robot link that touched.
+        other: what it touched: a terrain box kind (``ground``, ``tread``, ``stone`` ...) or
+            another link of the robot.
+        segment: the terrain segment (-1 the ground before or after the course); None for a
+            link of the robot.
+        start: first detection, table time [s].
+        end: last detection, table time [s].
+    """
+
+    link: str
+    other: str
+    segment: int | None
+    start: float
+    end: float
+
+    @property
+    def what(self) -> str:
+        """``ground``, ``tread (terrain.2)`` or ``link RF_SHANK``."""
+        if self.segment is None:
+            return f"link {self.other}"
+        if self.segment < 0:
+            return self.other
+        return f"{self.other} (terrain.{self.segment})"
+
+    def describe(self) -> str:
+        """One line for a report."""
+        return f"{self.link} touched {self.what} from t = {self.start:.3f} s to {self.end:.3f} s"
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "link": self.link,
+            "other": self.other,
+            "segment": self.segment,
+            "start": self.start,
+            "end": self.end,
+        }
+
+
+@dataclass(frozen=True)
+class SimReport:
+    """What the physics replay found.
+
+    Attributes:
+        ok: the replay succeeded (see the module docstring); else ``reasons`` says why.
+        reasons: one line per failed criterion, naming the quantity, the time and the limit.
+        travelled: simulated body x at the end minus the table's first body x [m].
+        planned_travel: the table's last body x minus its first [m].
+        final_x: simulated body x at the end [m].
+        goal_x: the goal body x the verdict uses [m].
+        goal_error: ``final_x - goal_x`` [m].
+        max_position_error: largest distance of the simulated body from the table's [m].
+        max_position_error_time: when it was largest, table time [s].
+        max_attitude_error_deg: largest rotation of the simulated body from the table's [deg].
+        max_attitude_error_time: when it was largest [s].
+        fell: the body fell (see :data:`FALL_DROP`, :data:`FALL_TILT_DEG`).
+        fall_time: when it first did [s], or None.
+        unexpected_contacts: contacts of links other than the feet with the terrain (wheels
+            and body outside a resting phase) and between links, grouped into intervals.
+        saturation_fraction: fraction of physics steps of the replay and hold in which some
+            servo was at its effort limit [-].
+        saturation_by_joint: that fraction for each joint, canonical order [-].
+        max_torque_fraction: largest servo torque over the effort limit [-].
+        settle_drift: distance the body moved while the first row was held [m].
+        simulated_s: simulated time, settle and hold included [s].
+        wall_s: wall-clock time of the physics loop [s].
+        real_time_factor: ``simulated_s / wall_s`` [-].
+        timestep: physics step [s].
+        stone_seeds: seeds of the stone layouts simulated (empty without stones).
+        video: the video written, or None.
+        notes: remarks that are not failures (a video that could not be rendered, say).
+    """
+
+    ok: bool
+    reasons: tuple[str, ...]
+    travelled: float
+    planned_travel: float
+    final_x: float
+    goal_x: float
+    goal_error: float
+    max_position_error: float
+    max_position_error_time: float
+    max_attitude_error_deg: float
+    max_attitude_error_time: float
+    fell: bool
+    fall_time: float | None
+    unexpected_contacts: tuple[ContactInterval, ...]
+    saturation_fraction: float
+    saturation_by_joint: dict[str, float]
+    max_torque_fraction: float
+    settle_drift: float
+    simulated_s: float
+    wall_s: float
+    real_time_factor: float
+    timestep: float
+    stone_seeds: tuple[int, ...]
+    video: str | None = None
+    notes: tuple[str, ...] = ()
+
+    def to_json(self) -> dict[str, Any]:
+        """The report as a JSON-ready dict (finite floats, lists, None)."""
+        out: dict[str, Any] = {}
+        for f in dataclasses.fields(self):
+            value = getattr(self, f.name)
+            if f.name == "unexpected_contacts":
+                value = [c.to_json() for c in value]
+            elif isinstance(value, tuple):
+                value = list(value)
+            elif isinstance(value, dict):
+                value = dict(value)
+            out[f.name] = value
+        return out
+
+
+# --- the replay ----------------------------------------------------------------------------
+def _relative_rotation_angle(r_a: np.ndarray, r_b: np.ndarray) -> np.ndarray:
+    """Angle (N,) of the rotation from r_a to r_b, both (N, 3, 3) [rad]."""
+    trace = np.einsum("nij,nij->n", r_a, r_b)
+    cos = np.clip((trace - 1.0) / 2.0, -1.0, 1.0)  # rounding only: both are rotations
+    return np.arccos(cos)
+
+
+class _Video:
+    """Offscreen frames to an MP4 (skips with a note when no renderer or encoder exists)."""
+
+    def __init__(self, mujoco: Any, sim: SimModel, path: Path, notes: list[str]) -> None:
+        self.writer: Any = None
+        self.path = path
+        self.tmp = path.with_name(f".{path.name}.tmp{os.getpid()}{path.suffix}")
+        try:
+            import imageio.v2 as imageio
+
+            self.renderer = mujoco.Renderer(sim.model, height=480, width=854)
+            self.writer = imageio.get_writer(
+                str(self.tmp), fps=VIDEO_FPS, codec="libx264", macro_block_size=2
+            )
+        except Exception as err:  # no EGL/OSMesa, no imageio-ffmpeg: skip the video
+            notes.append(f"no video: {type(err).__name__}: {err}".strip())
+            self.close(keep=False)
+            self.writer = None
+            return
+        self.camera = mujoco.MjvCamera()
+        self.camera.type = mujoco.mjtCamera.mjCAMERA_TRACKING
+        self.camera.trackbodyid = sim.base_body
+        self.camera.distance = 2.2
+        self.camera.elevation = -15.0
+        self.camera.azimuth = 110.0
+
+    def frame(self, data: Any) -> None:
+        if self.writer is None:
+            return
+        self.renderer.update_scene(data, camera=self.camera)
+        self.writer.append_data(self.renderer.render())
+
+    def close(self, keep: bool) -> str | None:
+        if getattr(self, "writer", None) is not None:
+            self.writer.close()
+        if getattr(self, "renderer", None) is not None:
+            self.renderer.close()
+        if keep and self.writer is not None and self.tmp.exists():
+            os.replace(self.tmp, self.path)
+            return str(self.path)
+        if self.tmp.exists():
+            self.tmp.unlink()
+        return None
+
+
+def _body_rest_rows(traj: Trajectory) -> np.ndarray:
+    """Rows (N,) where the wheels and body may touch the terrain, widened by the grace time."""
+    rest = np.asarray(traj.body_contact, dtype=bool) | (
+        np.asarray(traj.configuration) == "sprawling"
+    )
+    grace = math.ceil(BODY_CONTACT_GRACE_S * traj.rate_hz)
+    if grace and rest.any():
+        idx = np.flatnonzero(rest)
+        widened = np.zeros_like(rest)
+        for k in idx:
+            widened[max(0, k - grace) : k + grace + 1] = True
+        rest = widened
+    return rest
+
+
+def _group_contacts(
+    events: Iterable[tuple[float, str, str, int | None]], gap: float
+) -> tuple[ContactInterval, ...]:
+    spans: dict[tuple[str, str, int | None], list[list[float]]] = {}
+    for t, link, other, seg in events:
+        runs = spans.setdefault((link, other, seg), [])
+        if runs and t - runs[-1][1] <= gap:
+            runs[-1][1] = t
+        else:
+            runs.append([t, t])
+    out = [
+        ContactInterval(link, other, seg, a, b)
+        for (link, other, seg), runs in spans.items()
+        for a, b in runs
+    ]
+    return tuple(sorted(out, key=lambda c: (c.start, c.link, c.other)))
+
+
+def simulate(
+    trajectory: Trajectory,
+    terrain: Terrain,
+    robot: Robot,
+    *,
+    goal_x: float | None = None,
+    friction: float = DEFAULT_THRESHOLDS.friction,
+    settle_s: float = SETTLE_S,
+    hold_s: float = HOLD_S,
+    timestep: float = DEFAULT_TIMESTEP,
+    seed: int | None = None,
+    video: str | Path | None = None,
+    kp: float = KP,
+    kv: float = KV,
+    armature: float = ARMATURE,
+    trace: dict[str, np.ndarray] | None = None,
+) -> SimReport:
+    """Replay a table in MuJoCo on the course and judge it (see the module docstring).
+
+    Args:
+        trajectory: the table.
+        terrain: the course the table was made for.
+        robot: the robot the table was made for (its URDF hash must match the table's).
+        goal_x: body x the table must reach [m]; default: the terrain's goal. A table that
+            does only part of a course (a test's short table) passes its own last body x.
+        friction: Coulomb friction [-]; pass the mission's ``limits.friction``.
+        settle_s: time the first row is held before the replay [s], ≥ 0.
+        hold_s: time the last row is held after it [s], ≥ 0.
+        timestep: physics step [s].
+        seed: lay the stones from this seed instead of the mission's (another layout).
+        video: write an MP4 of the replay here (skipped, with a note, when no offscreen
+            renderer or encoder is available).
+        kp: servo position gain [Nm/rad].
+        kv: servo velocity gain [Nm·s/rad].
+        armature: joint armature [kg·m²].
+        trace: when a dict is given, it is filled with the run's samples, one per physics
+            step: ``time`` (table time [s]), ``base_position`` (N, 3) [m], ``base_quat``
+            (N, 4) x, y, z, w, ``torque`` (N, 12) servo torques [Nm], ``joints`` (N, 12)
+            [rad], ``reference`` (N, 12) the servos' position set points [rad].
+
+    Returns:
+        The report; :attr:`SimReport.ok` is the verdict.
+
+    Raises:
+        SimulatorUnavailableError: MuJoCo is not installed.
+        SimInputError: the table is for another robot, or a parameter is out of range.
+    """
+    mujoco = _mujoco()
+    traj = trajectory
+    if traj.meta.urdf_sha256 != robot.urdf_sha256:
+        raise SimInputError(
+            f"the table was made for robot {traj.meta.robot} with urdf_sha256="
+            f"{traj.meta.urdf_sha256}, but {robot.urdf_path} has urdf_sha256="
+            f"{robot.urdf_sha256}"
+        )
+    for name, value in (("settle_s", settle_s), ("hold_s", hold_s)):
+        if not (isinstance(value, int | float) and math.isfinite(value) and value >= 0):
+            raise SimInputError(f"{name} must be finite and >= 0 (got {value!r})")
+    if goal_x is not None and not math.isfinite(goal_x):
+        raise SimInputError(f"goal_x must be finite (got {goal_x!r})")
+    course = with_stone_seed(terrain, seed)
+    sim = build_model(
+        robot, course, friction=friction, timestep=timestep, kp=kp, kv=kv, armature=armature
+    )
+    m = sim.model
+    d = mujoco.MjData(m)
+    dt = sim.timestep
+    rate = traj.rate_hz
+    duration = traj.duration
+    joints = np.asarray(traj.joints, dtype=float)
+    joint_rate = np.vstack([np.diff(joints, axis=0) * rate, np.zeros((1, 12))])
+    ff = sim.kv / sim.kp
+
+    # The first row, at rest.
+    b = sim.base_qpos_adr
+    d.qpos[b : b + 3] = traj.base_position[0]
+    d.qpos[b + 3 : b + 7] = quat_xyzw_to_wxyz(traj.base_quat[0])
+    d.qpos[sim.qpos_adr] = joints[0]
+    d.ctrl[sim.actuator_ids] = joints[0]
+    mujoco.mj_forward(m, d)
+
+    n_settle = round(settle_s / dt)
+    n_replay = math.ceil(duration / dt - 1e-9)
+    n_hold = round(hold_s / dt)
+    n_total = n_settle + n_replay + n_hold
+    t0 = -n_settle * dt
+    times = t0 + dt * np.arange(1, n_total + 1)  # table time after each step
+    base_pos = np.empty((n_total, 3))
+    base_quat = np.empty((n_total, 4))
+    saturated = np.zeros((n_total, 12), dtype=bool)
+    torques = np.empty((n_total, 12))
+    joint_log = np.empty((n_total, 12))
+    reference = np.empty((n_total, 12))
+    max_torque = 0.0
+    rest_rows = _body_rest_rows(traj)
+    role = sim.geom_role
+    limit = sim.effort * (1.0 - 1e-9)
+    act_ids = sim.actuator_ids
+    qpos_adr = sim.qpos_adr
+    events: list[tuple[float, int, int]] = []
+    notes: list[str] = []
+    video_out = _Video(mujoco, sim, Path(video), notes) if video is not None else None
+    frame_every = max(1, round(1.0 / (VIDEO_FPS * dt)))
+    plan_z = np.asarray(traj.base_position[:, 2], dtype=float)
+    cos_tilt = math.cos(math.radians(FALL_TILT_DEG))
+    rot_plan_all = quat_to_matrix(traj.base_quat)
+    fell_at: float | None = None
+    diverged_at: float | None = None
+    steps = n_total
+    wall0 = _time.perf_counter()
+    for i in range(n_total):
+        t_now = t0 + i * dt  # time at the start of this step: the servo's set point
+        if t_now <= 0.0:
+            k, a = 0, 0.0
+            rate_ref = np.zeros(12)
+        elif t_now >= duration:
+            k, a = traj.n - 1, 0.0
+            rate_ref = np.zeros(12)
+        else:
+            s = t_now * rate
+            k = min(int(s), traj.n - 2)
+            a = s - k
+            rate_ref = joint_rate[k]
+        q_ref = joints[k] if a == 0.0 else joints[k] + a * (joints[k + 1] - joints[k])
+        d.ctrl[act_ids] = q_ref + ff * rate_ref
+        mujoco.mj_step(m, d)
+        base_pos[i] = d.qpos[b : b + 3]
+        base_quat[i] = d.qpos[b + 3 : b + 7]
+        force = d.actuator_force[act_ids]
+        torques[i] = force
+        joint_log[i] = d.qpos[qpos_adr]
+        reference[i] = q_ref
+        saturated[i] = np.abs(force) >= limit
+        peak = float(np.max(np.abs(force) / sim.effort))
+        max_torque = max(max_torque, peak)
+        if d.ncon:
+            pairs = d.contact.geom[: d.ncon]
+            r1, r2 = role[pairs[:, 0]], role[pairs[:, 1]]
+            robot_robot = (r1 != _GEOM_TERRAIN) & (r2 != _GEOM_TERRAIN)
+            other_r = np.where(r1 == _GEOM_TERRAIN, r2, r1)
+            terrain_pair = ~robot_robot
+            bad = robot_robot | (terrain_pair & (other_r == _GEOM_LINK))
+            body = terrain_pair & ((other_r == _GEOM_WHEEL) | (other_r == _GEOM_BASE))
+            if body.any():
+                row = min(traj.n - 1, max(0, round(times[i] * rate)))
+                if not rest_rows[row]:
+                    bad |= body
+            if bad.any():
+                for g1, g2 in pairs[bad]:
+                    events.append((float(times[i]), int(g1), int(g2)))
+        if video_out is not None and i % frame_every == 0:
+            video_out.frame(d)
+        if i % 10 == 9:
+            if not np.isfinite(d.qpos).all() or d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number:
+                diverged_at = float(times[i])
+                steps = i + 1
+                break
+            if fell_at is None:
+                row = min(traj.n - 1, max(0, round(times[i] * rate)))
+                z_axis = quat_to_matrix(quat_wxyz_to_xyzw(base_quat[i])[None])[0][:, 2]
+                tilt_cos = float(z_axis @ rot_plan_all[row][:, 2])
+                if base_pos[i, 2] < plan_z[row] - FALL_DROP or tilt_cos < cos_tilt:
+                    fell_at = float(times[i])
+            elif times[i] - fell_at >= AFTER_FALL_S:
+                steps = i + 1
+                break
+    wall = _time.perf_counter() - wall0
+    video_path = video_out.close(keep=True) if video_out is not None else None
+
+    # -- judge ------------------------------------------------------------------------------
+    times = times[:steps]
+    base_pos = base_pos[:steps]
+    base_quat = base_quat[:steps]
+    saturated = saturated[:steps]
+    if trace is not None:
+        trace.update(
+            time=times,
+            base_position=base_pos,
+            base_quat=quat_wxyz_to_xyzw(base_quat),
+            torque=torques[:steps],
+            joints=joint_log[:steps],
+            reference=reference[:steps],
+        )
+    t_plan = np.clip(times, 0.0, duration)
+    plan_pos = np.column_stack(
+        [np.interp(t_plan, traj.time, traj.base_position[:, j]) for j in range(3)]
+    )
+    # Nearest-row orientation: the rows are 1/rate apart, far finer than the 15° tolerance.
+    rows = np.clip(np.rint(t_plan * rate).astype(int), 0, traj.n - 1)
+    rot_plan = rot_plan_all[rows]
+    rot_sim = quat_to_matrix(quat_wxyz_to_xyzw(base_quat))
+    pos_err = np.linalg.norm(base_pos - plan_pos, axis=1)
+    att_err = np.degrees(_relative_rotation_angle(rot_plan, rot_sim))
+    tilt = np.degrees(
+        np.arccos(np.clip(np.einsum("ni,ni->n", rot_plan[:, :, 2], rot_sim[:, :, 2]), -1.0, 1.0))
+    )
+    drop = plan_pos[:, 2] - base_pos[:, 2]
+    fall_idx = np.flatnonzero((drop > FALL_DROP) | (tilt > FALL_TILT_DEG))
+    fell = bool(fall_idx.size)
+    fall_time = float(times[fall_idx[0]]) if fell else None
+
+    contacts = _group_contacts(
+        (
+            (
+                t,
+                sim.geom_link[g1] if g1 in sim.geom_link else sim.geom_link[g2],
+                *_other(sim, g1, g2),
+            )
+            for t, g1, g2 in events
+        ),
+        CONTACT_MERGE_GAP_S,
+    )
+
+    replay = times > 0.0
+    sat_any = saturated[replay].any(axis=1) if replay.any() else np.zeros(0, dtype=bool)
+    sat_fraction = float(sat_any.mean()) if sat_any.size else 0.0
+    sat_joint = saturated[replay].mean(axis=0) if replay.any() else np.zeros(12)
+    settle_end = n_settle - 1
+    settle_drift = (
+        float(np.linalg.norm(base_pos[settle_end] - traj.base_position[0]))
+        if 0 <= settle_end < steps
+        else 0.0
+    )
+    first_x = float(traj.base_position[0, 0])
+    final_x = float(base_pos[-1, 0])
+    goal = float(course.goal_x if goal_x is None else goal_x)
+    goal_error = final_x - goal
+    i_pos = int(np.argmax(pos_err))
+    i_att = int(np.argmax(att_err))
+
+    reasons: list[str] = []
+    if diverged_at is not None:
+        reasons.append(
+            f"the simulation became unstable at t = {diverged_at:.3f} s (MuJoCo's accelerations "
+            "diverged); the table drives the robot through something violent"
+        )
+    if fell:
+        i_f = int(fall_idx[0])
+        why = (
+            f"the body is {drop[i_f]:.3f} m below the planned height (a fall is > {FALL_DROP:g} m)"
+            if drop[i_f] > FALL_DROP
+            else f"the body is tilted {tilt[i_f]:.1f}° from the planned attitude "
+            f"(a fall is > {FALL_TILT_DEG:g}°)"
+        )
+        reasons.append(f"fall: at t = {fall_time:.3f} s {why}")
+    if abs(goal_error) > GOAL_TOLERANCE:
+        reasons.append(
+            f"goal: the body ends at x = {final_x:.3f} m, {goal_error:+.3f} m from the goal "
+            f"x = {goal:.3f} m (allowed ±{GOAL_TOLERANCE:g} m; it travelled "
+            f"{final_x - first_x:.3f} m of the planned {traj.base_position[-1, 0] - first_x:.3f} m)"
+        )
+    if pos_err[i_pos] > POSITION_TOLERANCE:
+        delta = base_pos[i_pos] - plan_pos[i_pos]
+        reasons.append(
+            f"position tracking: at t = {times[i_pos]:.3f} s the body is {pos_err[i_pos]:.3f} m "
+            f"from the planned position (dx {delta[0]:+.3f}, dy {delta[1]:+.3f}, dz "
+            f"{delta[2]:+.3f} m; allowed {POSITION_TOLERANCE:g} m)"
+        )
+    if att_err[i_att] > ATTITUDE_TOLERANCE_DEG:
+        reasons.append(
+            f"attitude tracking: at t = {times[i_att]:.3f} s the body is turned "
+            f"{att_err[i_att]:.1f}° from the planned attitude (allowed "
+            f"{ATTITUDE_TOLERANCE_DEG:g}°)"
+        )
+    for c in contacts:
+        reasons.append(f"unexpected contact: {c.describe()}")
+    if sat_fraction > 0:
+        worst = int(np.argmax(sat_joint))
+        notes.append(
+            f"servos at the effort limit {100 * sat_fraction:.1f}% of the time "
+            f"(most: {JOINT_NAMES[worst]}, {100 * sat_joint[worst]:.1f}%)"
+        )
+    simulated = steps * dt
+    return SimReport(
+        ok=not reasons,
+        reasons=tuple(reasons),
+        travelled=final_x - first_x,
+        planned_travel=float(traj.base_position[-1, 0] - first_x),
+        final_x=final_x,
+        goal_x=goal,
+        goal_error=goal_error,
+        max_position_error=float(pos_err[i_pos]),
+        max_position_error_time=float(times[i_pos]),
+        max_attitude_error_deg=float(att_err[i_att]),
+        max_attitude_error_time=float(times[i_att]),
+        fell=fell,
+        fall_time=fall_time,
+        unexpected_contacts=contacts,
+        saturation_fraction=sat_fraction,
+        saturation_by_joint={n: float(v) for n, v in zip(JOINT_NAMES, sat_joint, strict=True)},
+        max_torque_fraction=max_torque,
+        settle_drift=settle_drift,
+        simulated_s=simulated,
+        wall_s=wall,
+        real_time_factor=simulated / wall if wall > 0 else math.inf,
+        timestep=dt,
+        stone_seeds=sim.stone_seeds,
+        video=video_path,
+        notes=tuple(notes),
+    )
+
+
+def _other(sim: SimModel, g1: int, g2: int) -> tuple[str, int | None]:
+    """What the robot geom of a contact pair touched: (name, segment or None for a link)."""
+    if g1 in sim.geom_link and g2 in sim.geom_link:
+        return sim.geom_link[g2], None
+    box = sim.terrain_geoms[g1 if g1 in sim.terrain_geoms else g2]
+    return box.kind, box.segment
+
+
+__all__ = [
+    "ARMATURE",
+    "ATTITUDE_TOLERANCE_DEG",
+    "DEFAULT_TIMESTEP",
+    "FALL_DROP",
+    "FALL_TILT_DEG",
+    "GOAL_TOLERANCE",
+    "HOLD_S",
+    "KP",
+    "KV",
+    "POSITION_TOLERANCE",
+    "SETTLE_S",
+    "ContactInterval",
+    "SimInputError",
+    "SimModel",
+    "SimReport",
+    "SimulatorUnavailableError",
+    "alternate_seed",
+    "build_model",
+    "matrix_to_quat_wxyz",
+    "quat_wxyz_to_xyzw",
+    "quat_xyzw_to_wxyz",
+    "simulate",
+    "stone_seeds",
+    "with_stone_seed",
+]
