@@ -197,5 +197,104 @@ def validate(missions: tuple[str, ...]) -> None:
         raise click.exceptions.Exit(worst)
 
 
+@main.command("simulate")
+@click.argument("table", type=click.Path(dir_okay=False))
+@click.option("--mission", "mission_file", type=click.Path(dir_okay=False), required=True,
+              help="The mission the table was made for: its terrain, friction and goal.")
+@click.option("--seed", "seeds", type=click.IntRange(0, 2**63 - 1), multiple=True,
+              help="Lay the stones from this seed (repeatable). Default: the mission's layout "
+                   "and one other, since the gait must not depend on where the stones lie.")
+@click.option("--goal-x", type=float, default=None,
+              help="Body x the table must reach [m] (default: the mission's goal).")
+@click.option("--video", type=click.Path(dir_okay=False), default=None,
+              help="Render the first run offscreen to this MP4 (skipped if no renderer).")
+@overwrite_option
+@json_option
+@library_errors
+def simulate_command(
+    table: str,
+    mission_file: str,
+    seeds: tuple[int, ...],
+    goal_x: float | None,
+    video: str | None,
+    overwrite: bool,
+    as_json: bool,
+) -> None:
+    """Replay TABLE in MuJoCo on the mission's terrain (the physics second opinion).
+
+    Exit 0 when every run reaches the goal within 0.15 m, tracks the planned body within
+    0.15 m and 15°, does not fall, and touches the terrain only with its feet (and with its
+    wheels and body while resting); 1 with the reasons otherwise.
+    """
+    from rich.markup import escape
+    from rich.table import Table
+
+    from quadc.io.files import refuse_existing
+    from quadc.mission import load_mission
+    from quadc.robot import Robot
+    from quadc.sim import alternate_seed, simulate, stone_seeds
+    from quadc.terrain import Terrain
+    from quadc.trajectory import read_table
+
+    if video is not None:
+        refuse_existing([video], overwrite)
+    mission = load_mission(mission_file)
+    terrain = Terrain.from_mission(mission)
+    traj = read_table(table)
+    robot = Robot(mission.robot)
+    layouts: list[int | None] = list(seeds) if seeds else [None]
+    if not seeds and (other := alternate_seed(terrain)) is not None:
+        layouts.append(other)
+    reports = [
+        simulate(traj, terrain, robot, goal_x=goal_x, friction=mission.limits.friction,
+                 seed=seed, video=video if i == 0 else None)
+        for i, seed in enumerate(layouts)
+    ]
+    ok = all(r.ok for r in reports)
+    if as_json:
+        print_json({"ok": ok, "table": table, "mission": mission.name,
+                    "runs": [r.to_json() for r in reports]})
+    else:
+        if traj.meta.mission != mission.name:
+            err.print(escape(f"note: the table is for mission {traj.meta.mission!r}, "
+                             f"simulated on {mission.name!r}"))
+        result = Table(title=escape(f"simulate {table} on {mission.name}"), title_justify="left")
+        result.add_column("")
+        planned = stone_seeds(terrain)
+
+        def layout(r: Any) -> str:
+            if not r.stone_seeds:
+                return "replay"
+            text = ",".join(map(str, r.stone_seeds))
+            return f"stones {text}" + ("" if r.stone_seeds == planned else " (other)")
+
+        for r in reports:
+            result.add_column(escape(layout(r)), justify="right")
+        rows = (
+            ("travelled / planned [m]", lambda r: f"{r.travelled:.3f} / {r.planned_travel:.3f}"),
+            ("final x / goal x [m]", lambda r: f"{r.final_x:.3f} / {r.goal_x:.3f}"),
+            ("max position error [m]", lambda r: f"{r.max_position_error:.3f}"),
+            ("max attitude error [deg]", lambda r: f"{r.max_attitude_error_deg:.1f}"),
+            ("fell", lambda r: "no" if not r.fell else f"at {r.fall_time:.2f} s"),
+            ("unexpected contacts", lambda r: str(len(r.unexpected_contacts))),
+            ("servos saturated [%]", lambda r: f"{100 * r.saturation_fraction:.1f}"),
+            ("peak torque / limit", lambda r: f"{r.max_torque_fraction:.2f}"),
+            ("real-time factor", lambda r: f"{r.real_time_factor:.1f}"),
+            ("verdict", lambda r: "ok" if r.ok else "FAILED"),
+        )
+        for label, cell in rows:
+            result.add_row(escape(label), *(cell(r) for r in reports))
+        out.print(result)
+        for r in reports:
+            for line in (*r.reasons, *r.notes):
+                out.print(escape(f"{layout(r)}: {line}" if len(reports) > 1 else line))
+            if r.video:
+                err.print(escape(f"wrote {r.video}"))
+    if not ok:
+        failed = sum(not r.ok for r in reports)
+        raise Failed(f"simulation failed in {failed} of {len(reports)} runs" if not as_json
+                     else "")
+
+
 if __name__ == "__main__":  # pragma: no cover
     main()
