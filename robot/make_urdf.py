@@ -181,8 +181,15 @@ def urdf() -> str:
         sy = 1.0 if leg[0] == "L" else -1.0
         parts.append(f"  <!-- {leg} leg -->\n")
         parts.append(
-            _joint(f"{leg}_HAA", "revolute", "base", f"{leg}_HIP", (sx * HIP_X, sy * HIP_Y, 0.0),
-                   "1 0 0", haa)
+            _joint(
+                f"{leg}_HAA",
+                "revolute",
+                "base",
+                f"{leg}_HIP",
+                (sx * HIP_X, sy * HIP_Y, 0.0),
+                "1 0 0",
+                haa,
+            )
         )
         hip_geom = f'<cylinder radius="{_f(HIP_RADIUS)}" length="{_f(hip_len)}"/>'
         parts.append(
@@ -198,8 +205,15 @@ def urdf() -> str:
             )
         )
         parts.append(
-            _joint(f"{leg}_HFE", "revolute", f"{leg}_HIP", f"{leg}_THIGH",
-                   (0.0, sy * HFE_OFFSET, 0.0), "0 1 0", hfe)
+            _joint(
+                f"{leg}_HFE",
+                "revolute",
+                f"{leg}_HIP",
+                f"{leg}_THIGH",
+                (0.0, sy * HFE_OFFSET, 0.0),
+                "0 1 0",
+                hfe,
+            )
         )
         thigh_geom = f'<cylinder radius="{_f(THIGH_RADIUS)}" length="{_f(THIGH)}"/>'
         parts.append(
@@ -215,8 +229,15 @@ def urdf() -> str:
             )
         )
         parts.append(
-            _joint(f"{leg}_KFE", "revolute", f"{leg}_THIGH", f"{leg}_SHANK",
-                   (0.0, sy * KNEE_OFFSET, -THIGH), "0 1 0", kfe)
+            _joint(
+                f"{leg}_KFE",
+                "revolute",
+                f"{leg}_THIGH",
+                f"{leg}_SHANK",
+                (0.0, sy * KNEE_OFFSET, -THIGH),
+                "0 1 0",
+                kfe,
+            )
         )
         shank_len = SHANK - FOOT_RADIUS
         shank_geom = f'<cylinder radius="{_f(SHANK_RADIUS)}" length="{_f(shank_len)}"/>'
@@ -255,8 +276,13 @@ def urdf() -> str:
         parts.append(f"  <!-- {leg} wheel ({kind}) -->\n")
         z = -BODY_HEIGHT / 2 - WHEEL_DROP
         parts.append(
-            _joint(f"{leg}_WHEEL_JOINT", "fixed", "base", f"{leg}_WHEEL",
-                   (sx * WHEEL_X, sy * WHEEL_Y, z))
+            _joint(
+                f"{leg}_WHEEL_JOINT",
+                "fixed",
+                "base",
+                f"{leg}_WHEEL",
+                (sx * WHEEL_X, sy * WHEEL_Y, z),
+            )
         )
         parts.append(
             _link(

@@ -1,0 +1,1 @@
+"""Gaits: walking, climbing and crawling (paper §IV) and configuration switches (§III)."""

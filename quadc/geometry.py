@@ -1,0 +1,75 @@
+"""Plane geometry of support polygons: convex hulls and the stability margin.
+
+The static stability margin (DESIGN §6) is the signed distance from the centre of mass,
+projected along gravity onto the ground plane, to the nearest edge of the convex hull of the
+loaded contact points: positive inside, negative outside.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+#: Points closer than this to a line count as on it when testing for collinear supports [m].
+COLLINEAR_TOLERANCE = 1e-9
+
+
+def convex_hull(points: np.ndarray) -> np.ndarray:
+    """Vertices of the convex hull of 2-D points (M, 2), counter-clockwise (Andrew's chain).
+
+    Fewer than three points, or collinear ones, give the hull's extreme points (1 or 2).
+    """
+    pts = np.unique(np.asarray(points, dtype=float).reshape(-1, 2), axis=0)
+    if pts.shape[0] < 3:
+        return pts
+
+    def cross(o: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
+        return float((a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0]))
+
+    lower: list[np.ndarray] = []
+    for p in pts:
+        while len(lower) >= 2 and cross(lower[-2], lower[-1], p) <= COLLINEAR_TOLERANCE**2:
+            lower.pop()
+        lower.append(p)
+    upper: list[np.ndarray] = []
+    for p in pts[::-1]:
+        while len(upper) >= 2 and cross(upper[-2], upper[-1], p) <= COLLINEAR_TOLERANCE**2:
+            upper.pop()
+        upper.append(p)
+    return np.array(lower[:-1] + upper[:-1])
+
+
+def polygon_margin(hull: np.ndarray, point: np.ndarray) -> float:
+    """Signed distance [m] from ``point`` to the nearest edge of a counter-clockwise hull.
+
+    Positive inside. A hull of fewer than three vertices has no inside: the result is minus
+    the distance to it (a segment or a point), so that it is never positive.
+    """
+    p = np.asarray(point, dtype=float)
+    if hull.shape[0] == 0:
+        return -np.inf
+    if hull.shape[0] == 1:
+        return -float(np.linalg.norm(p - hull[0]))
+    if hull.shape[0] == 2:
+        a, b = hull
+        t = np.clip(np.dot(p - a, b - a) / np.dot(b - a, b - a), 0.0, 1.0)
+        return -float(np.linalg.norm(p - (a + t * (b - a))))
+    a = hull
+    b = np.roll(hull, -1, axis=0)
+    edge = b - a
+    length = np.linalg.norm(edge, axis=1)
+    # Inward normal of a counter-clockwise edge (ex, ey) is (-ey, ex).
+    signed = (edge[:, 0] * (p[1] - a[:, 1]) - edge[:, 1] * (p[0] - a[:, 0])) / length
+    if signed.min() >= 0:
+        return float(signed.min())
+    # Outside: the true distance to the polygon (nearest point on any edge).
+    t = np.clip(np.einsum("ij,ij->i", p - a, edge) / length**2, 0.0, 1.0)
+    nearest = a + t[:, None] * edge
+    return -float(np.linalg.norm(p - nearest, axis=1).min())
+
+
+def support_margin(points: np.ndarray, point: np.ndarray) -> float:
+    """Stability margin [m] of ``point`` over the support polygon of contact ``points``."""
+    return polygon_margin(convex_hull(points), point)
+
+
+__all__ = ["COLLINEAR_TOLERANCE", "convex_hull", "polygon_margin", "support_margin"]

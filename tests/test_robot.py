@@ -1,0 +1,101 @@
+"""Robot: canonical joint order by name, vectorised kinematics against Pinocchio and MuJoCo."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from quadc.robot import JOINT_NAMES, LEGS, Robot
+
+URDF = Path(__file__).resolve().parent.parent / "robot" / "thu_quad2.urdf"
+
+
+@pytest.fixture(scope="module")
+def robot() -> Robot:
+    return Robot()
+
+
+def _random_states(robot: Robot, n: int, seed: int):
+    rng = np.random.default_rng(seed)
+    joints = rng.uniform(robot.lower, robot.upper, size=(n, 12))
+    base = rng.normal(size=(n, 3))
+    quat = rng.normal(size=(n, 4))
+    quat /= np.linalg.norm(quat, axis=1, keepdims=True)
+    return base, quat, joints
+
+
+def test_joints_are_in_canonical_order_by_name(robot):
+    assert robot.joint_names == JOINT_NAMES
+    for k, name in enumerate(JOINT_NAMES):
+        jid = robot.model.getJointId(name)
+        assert robot.q_index[k] == robot.model.joints[jid].idx_q
+    # Pinocchio's own order is not ours: it sorts the legs.
+    assert list(robot.model.names[2:5]) == ["LF_HAA", "LF_HFE", "LF_KFE"]
+    assert robot.model.names[5] == "LH_HAA"
+
+
+def test_vectorised_kinematics_equal_pinocchio(robot):
+    base, quat, joints = _random_states(robot, 40, 1)
+    kin = robot.kinematics(base, quat, joints)
+    q = robot.q_pin(base, quat, joints)
+    com = robot.com(kin)
+    grav = robot.gravity_torques(kin)
+    jac = robot.foot_jacobians(kin)
+    for n in range(q.shape[0]):
+        pin.framesForwardKinematics(robot.model, robot.data, q[n])
+        for link in kin.positions:
+            oMf = robot.data.oMf[robot.model.getFrameId(link)]
+            assert np.allclose(oMf.translation, kin.positions[link][n], atol=1e-12)
+            assert np.allclose(oMf.rotation, kin.rotations[link][n], atol=1e-12)
+        assert np.allclose(robot.pin_com(q[n]), com[n], atol=1e-12)
+        assert np.allclose(robot.pin_gravity(q[n]), grav[n], atol=1e-10)
+        pin.computeJointJacobians(robot.model, robot.data, q[n])
+        for i, leg in enumerate(LEGS):
+            fid = robot.model.getFrameId(f"{leg}_FOOT")
+            full = pin.getFrameJacobian(robot.model, robot.data, fid, pin.LOCAL_WORLD_ALIGNED)
+            assert np.allclose(full[:3, robot.v_index[3 * i : 3 * i + 3]], jac[n, i], atol=1e-12)
+
+
+def _mujoco():
+    spec = mujoco.MjSpec.from_file(str(URDF))
+    spec.compiler.fusestatic = False
+    spec.body("base").add_freejoint()
+    model = spec.compile()
+    return model, mujoco.MjData(model)
+
+
+def test_pinocchio_and_mujoco_feet_agree(robot):
+    model, data = _mujoco()
+    base, quat, joints = _random_states(robot, 50, 2)
+    free = next(i for i in range(model.njnt) if model.jnt_type[i] == mujoco.mjtJoint.mjJNT_FREE)
+    qadr = {
+        mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, j): model.jnt_qposadr[j]
+        for j in range(model.njnt)
+    }
+    q_pin = robot.q_pin(base, quat, joints)
+    for n in range(base.shape[0]):
+        data.qpos[:] = 0.0
+        adr = model.jnt_qposadr[free]
+        data.qpos[adr : adr + 3] = base[n]
+        x, y, z, w = quat[n]
+        data.qpos[adr + 3 : adr + 7] = [w, x, y, z]  # MuJoCo: w, x, y, z
+        for k, name in enumerate(JOINT_NAMES):
+            data.qpos[qadr[name]] = joints[n, k]
+        mujoco.mj_kinematics(model, data)
+        for leg in LEGS:
+            body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, f"{leg}_FOOT")
+            assert np.allclose(
+                data.xpos[body], robot.frame_position(q_pin[n], f"{leg}_FOOT"), atol=1e-9
+            )
+
+
+def test_wheel_contacts_touch_level_ground_when_the_body_rests(robot):
+    height = -robot.wheel_in_base[:, 2].max() + robot.wheel_radius
+    kin = robot.kinematics(
+        np.array([[0.0, 0.0, height]]), np.array([[0, 0, 0, 1.0]]), np.zeros((1, 12))
+    )
+    assert np.allclose(robot.wheel_contacts(kin)[0, :, 2], 0.0, atol=1e-12)
