@@ -107,6 +107,8 @@ BODY_CONTACT_GRACE_S = 0.1
 CONTACT_MERGE_GAP_S = 0.02
 #: Frames per second of a ``video``.
 VIDEO_FPS = 30
+#: Width and height of a ``video`` [px]: software EGL renders ~60 frames/s at this size.
+VIDEO_SIZE = (640, 360)
 
 _GEOM_TERRAIN, _GEOM_FOOT, _GEOM_WHEEL, _GEOM_BASE, _GEOM_LINK = range(5)
 _TERRAIN_RGBA = {
@@ -483,7 +485,7 @@ class SimReport:
         max_torque_fraction: largest servo torque over the effort limit [-].
         settle_drift: distance the body moved while the first row was held [m].
         simulated_s: simulated time, settle and hold included [s].
-        wall_s: wall-clock time of the physics loop [s].
+        wall_s: wall-clock time of the physics loop, video rendering excluded [s].
         real_time_factor: ``simulated_s / wall_s`` [-].
         timestep: physics step [s].
         stone_seeds: seeds of the stone layouts simulated (empty without stones).
@@ -550,7 +552,7 @@ class _Video:
         try:
             import imageio.v2 as imageio
 
-            self.renderer = mujoco.Renderer(sim.model, height=480, width=854)
+            self.renderer = mujoco.Renderer(sim.model, height=VIDEO_SIZE[1], width=VIDEO_SIZE[0])
             self.writer = imageio.get_writer(
                 str(self.tmp), fps=VIDEO_FPS, codec="libx264", macro_block_size=2
             )
@@ -559,6 +561,7 @@ class _Video:
             self.close(keep=False)
             self.writer = None
             return
+        self.shadow_flag = mujoco.mjtRndFlag.mjRND_SHADOW
         self.camera = mujoco.MjvCamera()
         self.camera.type = mujoco.mjtCamera.mjCAMERA_TRACKING
         self.camera.trackbodyid = sim.base_body
@@ -570,6 +573,8 @@ class _Video:
         if self.writer is None:
             return
         self.renderer.update_scene(data, camera=self.camera)
+        # Shadows cost a software renderer five times the frame; the video does without.
+        self.renderer.scene.flags[self.shadow_flag] = False
         self.writer.append_data(self.renderer.render())
 
     def close(self, keep: bool) -> str | None:
@@ -598,6 +603,26 @@ def _body_rest_rows(traj: Trajectory) -> np.ndarray:
             widened[max(0, k - grace) : k + grace + 1] = True
         rest = widened
     return rest
+
+
+_PAIR_OK, _PAIR_BAD, _PAIR_BAD_UNLESS_RESTING = range(3)
+
+
+def _pair_classes(role: np.ndarray) -> np.ndarray:
+    """(ngeom, ngeom) class of a contact between two geoms, by their roles.
+
+    A foot on the terrain is fine; a wheel or the body on the terrain is fine while the body
+    rests; any other link on the terrain, or two links of the robot, is not.
+    """
+    r1, r2 = role[:, None], role[None, :]
+    terrain1, terrain2 = r1 == _GEOM_TERRAIN, r2 == _GEOM_TERRAIN
+    other = np.where(terrain1, r2, r1)
+    with_terrain = terrain1 ^ terrain2
+    out = np.full((role.size, role.size), _PAIR_OK, dtype=np.int8)
+    out[~terrain1 & ~terrain2] = _PAIR_BAD
+    out[with_terrain & (other == _GEOM_LINK)] = _PAIR_BAD
+    out[with_terrain & ((other == _GEOM_WHEEL) | (other == _GEOM_BASE))] = _PAIR_BAD_UNLESS_RESTING
+    return out
 
 
 def _group_contacts(
@@ -705,18 +730,23 @@ def simulate(
     n_total = n_settle + n_replay + n_hold
     t0 = -n_settle * dt
     times = t0 + dt * np.arange(1, n_total + 1)  # table time after each step
-    base_pos = np.empty((n_total, 3))
-    base_quat = np.empty((n_total, 4))
-    saturated = np.zeros((n_total, 12), dtype=bool)
-    torques = np.empty((n_total, 12))
-    joint_log = np.empty((n_total, 12))
-    reference = np.empty((n_total, 12))
-    max_torque = 0.0
-    rest_rows = _body_rest_rows(traj)
-    role = sim.geom_role
-    limit = sim.effort * (1.0 - 1e-9)
-    act_ids = sim.actuator_ids
-    qpos_adr = sim.qpos_adr
+    # Set points for every step, from the time at its start: the table interpolated
+    # linearly, the first row before it and the last row after it, with the table's slope
+    # as velocity feed-forward (zero while holding).
+    t_start = np.clip(times - dt, 0.0, duration)
+    s_row = t_start * rate
+    k_row = np.minimum(s_row.astype(int), traj.n - 2)
+    a_row = (s_row - k_row)[:, None]
+    reference = joints[k_row] + a_row * (joints[k_row + 1] - joints[k_row])
+    moving = ((times - dt) > 0.0) & ((times - dt) < duration)
+    ctrl = reference + ff * joint_rate[k_row] * moving[:, None]
+    # Rows (for each step) at which the wheels and body may touch the terrain.
+    step_rows = np.clip(np.rint(times * rate).astype(int), 0, traj.n - 1)
+    resting = _body_rest_rows(traj)[step_rows]
+    pair_class = _pair_classes(sim.geom_role)
+
+    qpos_log = np.empty((n_total, m.nq))
+    force_log = np.empty((n_total, m.nu))
     events: list[tuple[float, int, int]] = []
     notes: list[str] = []
     video_out = _Video(mujoco, sim, Path(video), notes) if video is not None else None
@@ -724,81 +754,61 @@ def simulate(
     plan_z = np.asarray(traj.base_position[:, 2], dtype=float)
     cos_tilt = math.cos(math.radians(FALL_TILT_DEG))
     rot_plan_all = quat_to_matrix(traj.base_quat)
+    badqacc = mujoco.mjtWarning.mjWARN_BADQACC
+    act = sim.actuator_ids
+    ctrl_slice = slice(0, 12) if np.array_equal(act, np.arange(12)) else act
     fell_at: float | None = None
     diverged_at: float | None = None
     steps = n_total
+    render_s = 0.0  # rendering a video is not physics: kept out of the real-time factor
     wall0 = _time.perf_counter()
     for i in range(n_total):
-        t_now = t0 + i * dt  # time at the start of this step: the servo's set point
-        if t_now <= 0.0:
-            k, a = 0, 0.0
-            rate_ref = np.zeros(12)
-        elif t_now >= duration:
-            k, a = traj.n - 1, 0.0
-            rate_ref = np.zeros(12)
-        else:
-            s = t_now * rate
-            k = min(int(s), traj.n - 2)
-            a = s - k
-            rate_ref = joint_rate[k]
-        q_ref = joints[k] if a == 0.0 else joints[k] + a * (joints[k + 1] - joints[k])
-        d.ctrl[act_ids] = q_ref + ff * rate_ref
+        d.ctrl[ctrl_slice] = ctrl[i]
         mujoco.mj_step(m, d)
-        base_pos[i] = d.qpos[b : b + 3]
-        base_quat[i] = d.qpos[b + 3 : b + 7]
-        force = d.actuator_force[act_ids]
-        torques[i] = force
-        joint_log[i] = d.qpos[qpos_adr]
-        reference[i] = q_ref
-        saturated[i] = np.abs(force) >= limit
-        peak = float(np.max(np.abs(force) / sim.effort))
-        max_torque = max(max_torque, peak)
+        qpos_log[i] = d.qpos
+        force_log[i] = d.actuator_force
         if d.ncon:
             pairs = d.contact.geom[: d.ncon]
-            r1, r2 = role[pairs[:, 0]], role[pairs[:, 1]]
-            robot_robot = (r1 != _GEOM_TERRAIN) & (r2 != _GEOM_TERRAIN)
-            other_r = np.where(r1 == _GEOM_TERRAIN, r2, r1)
-            terrain_pair = ~robot_robot
-            bad = robot_robot | (terrain_pair & (other_r == _GEOM_LINK))
-            body = terrain_pair & ((other_r == _GEOM_WHEEL) | (other_r == _GEOM_BASE))
-            if body.any():
-                row = min(traj.n - 1, max(0, round(times[i] * rate)))
-                if not rest_rows[row]:
-                    bad |= body
+            cls = pair_class[pairs[:, 0], pairs[:, 1]]
+            bad = (cls == _PAIR_BAD) | ((cls == _PAIR_BAD_UNLESS_RESTING) & ~resting[i])
             if bad.any():
-                for g1, g2 in pairs[bad]:
-                    events.append((float(times[i]), int(g1), int(g2)))
+                t = float(times[i])
+                events.extend((t, int(g1), int(g2)) for g1, g2 in pairs[bad])
         if video_out is not None and i % frame_every == 0:
+            render0 = _time.perf_counter()
             video_out.frame(d)
+            render_s += _time.perf_counter() - render0
         if i % 10 == 9:
-            if not np.isfinite(d.qpos).all() or d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number:
+            if d.warning[badqacc].number or not np.isfinite(d.qpos).all():
                 diverged_at = float(times[i])
                 steps = i + 1
                 break
             if fell_at is None:
-                row = min(traj.n - 1, max(0, round(times[i] * rate)))
-                z_axis = quat_to_matrix(quat_wxyz_to_xyzw(base_quat[i])[None])[0][:, 2]
+                row = step_rows[i]
+                z_axis = quat_to_matrix(quat_wxyz_to_xyzw(d.qpos[b + 3 : b + 7])[None])[0][:, 2]
                 tilt_cos = float(z_axis @ rot_plan_all[row][:, 2])
-                if base_pos[i, 2] < plan_z[row] - FALL_DROP or tilt_cos < cos_tilt:
+                if d.qpos[b + 2] < plan_z[row] - FALL_DROP or tilt_cos < cos_tilt:
                     fell_at = float(times[i])
             elif times[i] - fell_at >= AFTER_FALL_S:
                 steps = i + 1
                 break
-    wall = _time.perf_counter() - wall0
+    wall = _time.perf_counter() - wall0 - render_s
     video_path = video_out.close(keep=True) if video_out is not None else None
 
     # -- judge ------------------------------------------------------------------------------
     times = times[:steps]
-    base_pos = base_pos[:steps]
-    base_quat = base_quat[:steps]
-    saturated = saturated[:steps]
+    base_pos = qpos_log[:steps, b : b + 3]
+    base_quat = qpos_log[:steps, b + 3 : b + 7]
+    torques = force_log[:steps][:, act]
+    saturated = np.abs(torques) >= sim.effort * (1.0 - 1e-9)
+    max_torque = float((np.abs(torques) / sim.effort).max()) if steps else 0.0
     if trace is not None:
         trace.update(
             time=times,
             base_position=base_pos,
             base_quat=quat_wxyz_to_xyzw(base_quat),
-            torque=torques[:steps],
-            joints=joint_log[:steps],
+            torque=torques,
+            joints=qpos_log[:steps][:, sim.qpos_adr],
             reference=reference[:steps],
         )
     t_plan = np.clip(times, 0.0, duration)
