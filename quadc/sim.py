@@ -34,8 +34,9 @@ where the plan thinks the body is, over the whole run. The verdict (:attr:`SimRe
 the final body x within :data:`GOAL_TOLERANCE` of the goal, position tracking within
 :data:`POSITION_TOLERANCE`, attitude within :data:`ATTITUDE_TOLERANCE_DEG`, no fall, and no
 link other than a foot touching the terrain (the wheels and the body may while the table says
-the body rests, ``body_contact`` = 1, or the configuration is ``sprawling``), and no two links
-of the robot touching.
+the body rests, ``body_contact`` = 1, or the configuration is ``sprawling``), no foot touching
+it in the middle of a swing (a stumble, or a leg that never lifts), and no two links of the
+robot touching. Servo saturation is reported, not judged: the checker owns the torque limit.
 
 MuJoCo is the ``sim`` extra (``pip install quadc[sim]``); it is imported here only, and its
 absence raises :class:`SimulatorUnavailableError`.
@@ -57,7 +58,7 @@ import numpy as np
 from quadc.exceptions import InputError, QuadcError
 from quadc.limits import DEFAULT_THRESHOLDS
 from quadc.mission import Stones
-from quadc.robot import JOINT_NAMES, Robot, quat_to_matrix
+from quadc.robot import JOINT_NAMES, LEGS, Robot, quat_to_matrix
 from quadc.terrain import Box, Terrain
 
 if TYPE_CHECKING:
@@ -103,6 +104,9 @@ AFTER_FALL_S = 0.5
 #: Contacts of the wheels and the body count as expected this long before and after a row
 #: that says the body rests [s]: the body touches down a little before or after the plan.
 BODY_CONTACT_GRACE_S = 0.1
+#: A foot that the table has in swing may touch the terrain this close to a row in which it
+#: bears load [s]; further into the swing a touch is a stumble (or a leg that never lifts).
+SWING_CONTACT_GRACE_S = 0.1
 #: Detections of one contact pair closer than this are one interval [s].
 CONTACT_MERGE_GAP_S = 0.02
 #: Frames per second of a ``video``.
@@ -421,7 +425,8 @@ class ContactInterval:
     """An unexpected contact, over the interval it lasted.
 
     Attributes:
-        link: the robot link that touched.
+        link: the robot link that touched; a foot only touches unexpectedly in the middle of
+            its swing (see :data:`SWING_CONTACT_GRACE_S`).
         other: what it touched: a terrain box kind (``ground``, ``tread``, ``stone`` ...) or
             another link of the robot.
         segment: the terrain segment (-1 the ground before or after the course); None for a
@@ -447,7 +452,11 @@ class ContactInterval:
 
     def describe(self) -> str:
         """One line for a report."""
-        return f"{self.link} touched {self.what} from t = {self.start:.3f} s to {self.end:.3f} s"
+        swing = " in swing" if self.link.endswith("_FOOT") else ""
+        return (
+            f"{self.link} touched {self.what}{swing} from t = {self.start:.3f} s to "
+            f"{self.end:.3f} s"
+        )
 
     def to_json(self) -> dict[str, Any]:
         return {
@@ -478,7 +487,8 @@ class SimReport:
         fell: the body fell (see :data:`FALL_DROP`, :data:`FALL_TILT_DEG`).
         fall_time: when it first did [s], or None.
         unexpected_contacts: contacts of links other than the feet with the terrain (wheels
-            and body outside a resting phase) and between links, grouped into intervals.
+            and body outside a resting phase), of feet in mid-swing, and between links,
+            grouped into intervals.
         saturation_fraction: fraction of physics steps of the replay and hold in which some
             servo was at its effort limit [-].
         saturation_by_joint: that fraction for each joint, canonical order [-].
@@ -590,29 +600,38 @@ class _Video:
         return None
 
 
+def _widen(mask: np.ndarray, rows: int) -> np.ndarray:
+    """A boolean mask (N, ...) made True up to ``rows`` rows before and after each True."""
+    out = mask.copy()
+    for shift in range(1, rows + 1):
+        out[shift:] |= mask[:-shift]
+        out[:-shift] |= mask[shift:]
+    return out
+
+
 def _body_rest_rows(traj: Trajectory) -> np.ndarray:
     """Rows (N,) where the wheels and body may touch the terrain, widened by the grace time."""
     rest = np.asarray(traj.body_contact, dtype=bool) | (
         np.asarray(traj.configuration) == "sprawling"
     )
-    grace = math.ceil(BODY_CONTACT_GRACE_S * traj.rate_hz)
-    if grace and rest.any():
-        idx = np.flatnonzero(rest)
-        widened = np.zeros_like(rest)
-        for k in idx:
-            widened[max(0, k - grace) : k + grace + 1] = True
-        rest = widened
-    return rest
+    return _widen(rest, math.ceil(BODY_CONTACT_GRACE_S * traj.rate_hz))
 
 
-_PAIR_OK, _PAIR_BAD, _PAIR_BAD_UNLESS_RESTING = range(3)
+def _swing_rows(traj: Trajectory) -> np.ndarray:
+    """Rows (N, 4) where a foot must not touch: in swing, beyond the grace time of a stance."""
+    loaded = np.asarray(traj.contacts, dtype=bool)
+    return ~_widen(loaded, math.ceil(SWING_CONTACT_GRACE_S * traj.rate_hz))
+
+
+_PAIR_OK, _PAIR_BAD, _PAIR_BAD_UNLESS_RESTING, _PAIR_FOOT = range(4)
 
 
 def _pair_classes(role: np.ndarray) -> np.ndarray:
     """(ngeom, ngeom) class of a contact between two geoms, by their roles.
 
-    A foot on the terrain is fine; a wheel or the body on the terrain is fine while the body
-    rests; any other link on the terrain, or two links of the robot, is not.
+    A foot on the terrain is fine unless it swings; a wheel or the body on the terrain is
+    fine while the body rests; any other link on the terrain, or two links of the robot, is
+    not.
     """
     r1, r2 = role[:, None], role[None, :]
     terrain1, terrain2 = r1 == _GEOM_TERRAIN, r2 == _GEOM_TERRAIN
@@ -622,6 +641,7 @@ def _pair_classes(role: np.ndarray) -> np.ndarray:
     out[~terrain1 & ~terrain2] = _PAIR_BAD
     out[with_terrain & (other == _GEOM_LINK)] = _PAIR_BAD
     out[with_terrain & ((other == _GEOM_WHEEL) | (other == _GEOM_BASE))] = _PAIR_BAD_UNLESS_RESTING
+    out[with_terrain & (other == _GEOM_FOOT)] = _PAIR_FOOT
     return out
 
 
@@ -743,6 +763,12 @@ def simulate(
     # Rows (for each step) at which the wheels and body may touch the terrain.
     step_rows = np.clip(np.rint(times * rate).astype(int), 0, traj.n - 1)
     resting = _body_rest_rows(traj)[step_rows]
+    swinging = _swing_rows(traj)[step_rows]
+    is_foot = sim.geom_role == _GEOM_FOOT
+    foot_leg = np.full(m.ngeom, -1, dtype=np.int64)
+    for gid, link in sim.geom_link.items():
+        if link.endswith("_FOOT"):
+            foot_leg[gid] = LEGS.index(link[:2])
     pair_class = _pair_classes(sim.geom_role)
 
     qpos_log = np.empty((n_total, m.nq))
@@ -771,6 +797,10 @@ def simulate(
             pairs = d.contact.geom[: d.ncon]
             cls = pair_class[pairs[:, 0], pairs[:, 1]]
             bad = (cls == _PAIR_BAD) | ((cls == _PAIR_BAD_UNLESS_RESTING) & ~resting[i])
+            foot = cls == _PAIR_FOOT
+            if foot.any():
+                g = np.where(is_foot[pairs[:, 0]], pairs[:, 0], pairs[:, 1])
+                bad |= foot & swinging[i, foot_leg[g]]
             if bad.any():
                 t = float(times[i])
                 events.extend((t, int(g1), int(g2)) for g1, g2 in pairs[bad])

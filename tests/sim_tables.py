@@ -197,6 +197,24 @@ def broken_leg_into_ground(
     return _replace(traj, joints=joints)
 
 
+def broken_never_lifts(traj: Trajectory, *, leg: str, robot: Robot | None = None) -> Trajectory:
+    """One leg's swings flattened onto the ground: the foot slides where it should step.
+
+    The foot keeps the path of the table in x and y but stays at its first row's height (the
+    table must start on level ground), while the contact columns still say it swings.
+    """
+    robot = robot or packaged_robot()
+    i = LEGS.index(leg)
+    kin = robot.kinematics(traj.base_position, traj.base_quat, traj.joints)
+    feet = kin.feet()
+    feet[:, i, 2] = feet[0, i, 2]
+    rot = quat_to_matrix(traj.base_quat)
+    feet_in_base = np.einsum("nji,nlj->nli", rot, feet - np.asarray(traj.base_position)[:, None])
+    knees = np.sign(np.asarray(traj.joints)[:, 2::3])
+    joints = solve_legs(robot, feet_in_base, knees, context="broken_never_lifts")
+    return _replace(traj, joints=joints)
+
+
 def broken_joint(
     traj: Trajectory, *, start_s: float, joint: str, angle: float, ramp_s: float = 0.5
 ) -> Trajectory:
@@ -213,6 +231,7 @@ __all__ = [
     "broken_collapse",
     "broken_joint",
     "broken_leg_into_ground",
+    "broken_never_lifts",
     "broken_plan_drops_body",
     "crawl_table",
 ]

@@ -42,6 +42,7 @@ from tests.sim_tables import (  # noqa: E402
     broken_collapse,
     broken_joint,
     broken_leg_into_ground,
+    broken_never_lifts,
     broken_plan_drops_body,
     crawl_table,
 )
@@ -361,6 +362,20 @@ def test_joint_through_the_body_is_an_unexpected_contact(
         for r in report.reasons
     )
     assert report.saturation_by_joint["LF_HAA"] > 0.3
+
+
+def test_leg_that_never_lifts_is_a_foot_touching_in_swing(robot: Robot, flat: Terrain) -> None:
+    table = broken_never_lifts(crawl_table(robot, cycles=1), leg="LF")
+    report = run(table, flat, robot)
+    assert not report.ok
+    assert {c.link for c in report.unexpected_contacts} == {"LF_FOOT"}
+    swing = ~np.asarray(table.contacts)[:, 0]
+    first, last = np.flatnonzero(swing)[[0, -1]] / table.rate_hz
+    (contact,) = report.unexpected_contacts
+    half_row = 0.5 / table.rate_hz  # steps are matched to the nearest row
+    assert first + 0.1 - half_row <= contact.start < contact.end <= last + half_row
+    assert report.reasons == (f"unexpected contact: {contact.describe()}",)
+    assert "LF_FOOT touched flat (terrain.0) in swing from t = " in report.reasons[0]
 
 
 # --- bad input -----------------------------------------------------------------------------
