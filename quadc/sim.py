@@ -21,8 +21,11 @@ The model (:func:`build_model`):
   laid from the mission's seed or from ``seed``. Feet, wheels and terrain share the mission's
   Coulomb friction (MuJoCo takes the larger of two geoms' coefficients; every geom gets the
   same one), with elliptic friction cones.
-- Collisions between a body and its parent are excluded (MuJoCo's rule, as the checker's
-  "adjacent links"); every other robot–robot pair collides, and such a contact is reported.
+- Collisions between adjacent links are excluded, by the checker's rule (quadc.check): links
+  that move with one joint (a shank and its foot, the base and its wheels) or with a joint
+  and its parent (a thigh and its foot, a hip and the wheels). This adds to MuJoCo's own
+  body-and-parent rule; every other robot–robot pair collides, and such a contact is
+  reported.
 
 The replay (:func:`simulate`): the robot is put at the table's first row, held there for
 ``settle_s`` while the contacts load, then the table is played (the set points interpolated
@@ -54,11 +57,12 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+import pinocchio as pin
 
 from quadc.exceptions import InputError, QuadcError
 from quadc.limits import DEFAULT_THRESHOLDS
 from quadc.mission import Stones
-from quadc.robot import JOINT_NAMES, LEGS, Robot, quat_to_matrix
+from quadc.robot import JOINT_NAMES, LEGS, LINK_NAMES, Robot, quat_to_matrix
 from quadc.terrain import Box, Terrain
 
 if TYPE_CHECKING:
@@ -250,7 +254,7 @@ class SimModel:
         base_qpos_adr: first ``qpos`` index of the base's free joint (position, then w, x, y, z).
         geom_link: robot geom id → link name.
         terrain_geoms: terrain geom id → the :class:`~quadc.terrain.Box` it was made from.
-        excluded_pairs: robot body pairs that never collide (each body and its parent).
+        excluded_pairs: robot link pairs that never collide (see :func:`adjacent_links`).
         kp: servo position gain [Nm/rad].
         kv: servo velocity gain [Nm·s/rad].
         armature: joint armature [kg·m²].
@@ -285,6 +289,29 @@ def _positive(name: str, value: float) -> float:
     if not (math.isfinite(value) and value > 0):
         raise SimInputError(f"{name} must be finite and > 0 (got {value!r})")
     return float(value)
+
+
+def adjacent_links(robot: Robot) -> tuple[tuple[str, str], ...]:
+    """Link pairs that may overlap by design and never count as touching, as the checker has it.
+
+    Two links are adjacent when the same joint moves them (fixed links merged into their
+    parent, as Pinocchio does: a shank and its foot, the base and its wheels) or one's joint is
+    the parent of the other's (a hip and the base or a wheel, a thigh and its shank or foot).
+    """
+    model = robot.model
+    joint_of = {}
+    for frame in model.frames:
+        if frame.name in LINK_NAMES and frame.type == pin.FrameType.BODY:
+            joint_of[frame.name] = int(frame.parentJoint)
+    parents = list(model.parents)
+    names = [n for n in LINK_NAMES if n in joint_of]
+    pairs = []
+    for i, a in enumerate(names):
+        for b in names[i + 1 :]:
+            ja, jb = joint_of[a], joint_of[b]
+            if ja == jb or parents[ja] == jb or parents[jb] == ja:
+                pairs.append((a, b))
+    return tuple(pairs)
 
 
 def build_model(
@@ -347,6 +374,11 @@ def build_model(
 
     for geom in spec.geoms:
         geom.friction = [friction, 0.005, 0.0001]
+    excluded = adjacent_links(robot)
+    for a, b in excluded:
+        exclude = spec.add_exclude()
+        exclude.bodyname1 = a
+        exclude.bodyname2 = b
 
     boxes = terrain.boxes()
     world = spec.worldbody
@@ -393,10 +425,6 @@ def build_model(
             role[gid] = _GEOM_BASE
         else:
             role[gid] = _GEOM_LINK
-    excluded = tuple(
-        (model.body(int(model.body_parentid[b])).name, model.body(b).name)
-        for b in range(2, model.nbody)
-    )
     return SimModel(
         model=model,
         joint_names=JOINT_NAMES,
@@ -985,6 +1013,7 @@ __all__ = [
     "SimModel",
     "SimReport",
     "SimulatorUnavailableError",
+    "adjacent_links",
     "alternate_seed",
     "build_model",
     "matrix_to_quat_wxyz",

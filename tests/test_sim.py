@@ -177,9 +177,23 @@ def test_adjacent_links_are_excluded_and_no_link_touches_another_standing(
     robot: Robot, flat: Terrain
 ) -> None:
     sim = build_model(robot, flat)
-    assert ("base", "LF_HIP") in sim.excluded_pairs
-    assert ("LF_SHANK", "LF_FOOT") in sim.excluded_pairs
-    assert ("base", "RH_WHEEL") in sim.excluded_pairs
+    m = sim.model
+    # The checker's rule: same Pinocchio joint, or a joint and its parent.
+    for pair in [
+        ("base", "LF_HIP"),
+        ("LF_SHANK", "LF_FOOT"),
+        ("base", "RH_WHEEL"),
+        ("LF_THIGH", "LF_FOOT"),
+        ("LF_HIP", "RH_WHEEL"),
+    ]:
+        assert pair in sim.excluded_pairs
+    assert ("LF_THIGH", "LF_WHEEL") not in sim.excluded_pairs
+    assert ("base", "LF_THIGH") not in sim.excluded_pairs
+    assert m.nexclude == len(sim.excluded_pairs)
+    signatures = {(int(sig) >> 16, int(sig) & 0xFFFF) for sig in m.exclude_signature}
+    for a, b in sim.excluded_pairs:
+        ids = sorted((m.body(a).id, m.body(b).id))
+        assert tuple(ids) in signatures
     for config in ("outward_standing", "forward_standing", "sprawling"):
         report = simulate(
             hold_table(robot, config, seconds=0.2),
