@@ -357,6 +357,8 @@ def build_model(
     spec.option.timestep = timestep
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
     spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
+    # A diverging replay must stay visible as such, not restart from the model's rest pose.
+    spec.option.disableflags |= mujoco.mjtDisableBit.mjDSBL_AUTORESET
 
     effort = np.asarray(robot.effort_limit, dtype=float)
     for name, limit in zip(JOINT_NAMES, effort, strict=True):
@@ -815,43 +817,64 @@ def simulate(
     diverged_at: float | None = None
     steps = n_total
     render_s = 0.0  # rendering a video is not physics: kept out of the real-time factor
+    # MuJoCo prints its warnings on stdout, which would spoil --json: collect them instead.
+    mujoco_warnings: list[str] = []
+    previous_handler = mujoco.get_mju_user_warning()
+    mujoco.set_mju_user_warning(lambda text: mujoco_warnings.append(str(text).strip()))
     wall0 = _time.perf_counter()
-    for i in range(n_total):
-        d.ctrl[ctrl_slice] = ctrl[i]
-        mujoco.mj_step(m, d)
-        qpos_log[i] = d.qpos
-        force_log[i] = d.actuator_force
-        if d.ncon:
-            pairs = d.contact.geom[: d.ncon]
-            cls = pair_class[pairs[:, 0], pairs[:, 1]]
-            bad = (cls == _PAIR_BAD) | ((cls == _PAIR_BAD_UNLESS_RESTING) & ~resting[i])
-            foot = cls == _PAIR_FOOT
-            if foot.any():
-                g = np.where(is_foot[pairs[:, 0]], pairs[:, 0], pairs[:, 1])
-                bad |= foot & swinging[i, foot_leg[g]]
-            if bad.any():
-                t = float(times[i])
-                events.extend((t, int(g1), int(g2)) for g1, g2 in pairs[bad])
-        if video_out is not None and i % frame_every == 0:
-            render0 = _time.perf_counter()
-            video_out.frame(d)
-            render_s += _time.perf_counter() - render0
-        if i % 10 == 9:
-            if d.warning[badqacc].number or not np.isfinite(d.qpos).all():
-                diverged_at = float(times[i])
-                steps = i + 1
-                break
-            if fell_at is None:
-                row = step_rows[i]
-                z_axis = quat_to_matrix(quat_wxyz_to_xyzw(d.qpos[b + 3 : b + 7])[None])[0][:, 2]
-                tilt_cos = float(z_axis @ rot_plan_all[row][:, 2])
-                if d.qpos[b + 2] < plan_z[row] - FALL_DROP or tilt_cos < cos_tilt:
-                    fell_at = float(times[i])
-            elif times[i] - fell_at >= AFTER_FALL_S:
-                steps = i + 1
-                break
+    try:
+        for i in range(n_total):
+            d.ctrl[ctrl_slice] = ctrl[i]
+            mujoco.mj_step(m, d)
+            qpos_log[i] = d.qpos
+            force_log[i] = d.actuator_force
+            if d.ncon:
+                pairs = d.contact.geom[: d.ncon]
+                cls = pair_class[pairs[:, 0], pairs[:, 1]]
+                bad = (cls == _PAIR_BAD) | ((cls == _PAIR_BAD_UNLESS_RESTING) & ~resting[i])
+                foot = cls == _PAIR_FOOT
+                if foot.any():
+                    g = np.where(is_foot[pairs[:, 0]], pairs[:, 0], pairs[:, 1])
+                    bad |= foot & swinging[i, foot_leg[g]]
+                if bad.any():
+                    t = float(times[i])
+                    events.extend((t, int(g1), int(g2)) for g1, g2 in pairs[bad])
+            if video_out is not None and i % frame_every == 0:
+                render0 = _time.perf_counter()
+                video_out.frame(d)
+                render_s += _time.perf_counter() - render0
+            if i % 10 == 9:
+                if d.warning[badqacc].number or not np.isfinite(d.qpos).all():
+                    diverged_at = float(times[i])
+                    steps = i + 1
+                    break
+                if fell_at is None:
+                    row = step_rows[i]
+                    z_axis = quat_to_matrix(quat_wxyz_to_xyzw(d.qpos[b + 3 : b + 7])[None])[0][:, 2]
+                    tilt_cos = float(z_axis @ rot_plan_all[row][:, 2])
+                    if d.qpos[b + 2] < plan_z[row] - FALL_DROP or tilt_cos < cos_tilt:
+                        fell_at = float(times[i])
+                elif times[i] - fell_at >= AFTER_FALL_S:
+                    steps = i + 1
+                    break
+    except BaseException:
+        if video_out is not None:
+            video_out.close(keep=False)
+        raise
+    finally:
+        mujoco.set_mju_user_warning(previous_handler)
     wall = _time.perf_counter() - wall0 - render_s
     video_path = video_out.close(keep=True) if video_out is not None else None
+    if mujoco_warnings:
+        notes.append(f"MuJoCo warned {len(mujoco_warnings)} time(s); first: {mujoco_warnings[0]}")
+
+    if diverged_at is not None:  # judge what happened before the state stopped being finite
+        finite = np.isfinite(qpos_log[:steps]).all(axis=1) & np.isfinite(force_log[:steps]).all(
+            axis=1
+        )
+        steps = int(np.argmin(finite)) if not finite.all() else steps
+        steps = max(steps, 1)
+        qpos_log[:steps] = np.nan_to_num(qpos_log[:steps])  # the first step may be the bad one
 
     # -- judge ------------------------------------------------------------------------------
     times = times[:steps]
@@ -919,8 +942,8 @@ def simulate(
     reasons: list[str] = []
     if diverged_at is not None:
         reasons.append(
-            f"the simulation became unstable at t = {diverged_at:.3f} s (MuJoCo's accelerations "
-            "diverged); the table drives the robot through something violent"
+            f"unstable: MuJoCo's accelerations diverged by t = {diverged_at:.3f} s (a violent "
+            "motion, or a physics step too large for the servos and contacts)"
         )
     if fell:
         i_f = int(fall_idx[0])
@@ -980,7 +1003,7 @@ def simulate(
         settle_drift=settle_drift,
         simulated_s=simulated,
         wall_s=wall,
-        real_time_factor=simulated / wall if wall > 0 else math.inf,
+        real_time_factor=simulated / max(wall, 1e-9),
         timestep=dt,
         stone_seeds=sim.stone_seeds,
         video=video_path,

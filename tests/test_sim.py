@@ -392,6 +392,17 @@ def test_leg_that_never_lifts_is_a_foot_touching_in_swing(robot: Robot, flat: Te
     assert "LF_FOOT touched flat (terrain.0) in swing from t = " in report.reasons[0]
 
 
+def test_a_diverging_simulation_is_reported_not_crashed(
+    robot: Robot, flat: Terrain, shift: Trajectory, capfd: pytest.CaptureFixture[str]
+) -> None:
+    report = run(shift, flat, robot, timestep=0.05, kp=30000.0, kv=1.0)  # far too stiff
+    assert not report.ok
+    assert report.reasons[0].startswith("unstable: MuJoCo's accelerations diverged by t = ")
+    assert any(note.startswith("MuJoCo warned ") for note in report.notes)
+    json.dumps(report.to_json(), allow_nan=False)
+    assert "WARNING" not in capfd.readouterr().out  # nothing printed over a --json document
+
+
 # --- bad input -----------------------------------------------------------------------------
 def test_table_for_another_robot_is_refused(
     robot: Robot, flat: Terrain, shift: Trajectory, tmp_path: Path
