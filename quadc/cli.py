@@ -226,9 +226,12 @@ def simulate_command(
     0.15 m and 15°, does not fall, and touches the terrain only with its feet (and with its
     wheels and body while resting); 1 with the reasons otherwise.
     """
+    from pathlib import Path
+
     from rich.markup import escape
     from rich.table import Table
 
+    from quadc.exceptions import InputError
     from quadc.io.files import refuse_existing
     from quadc.mission import load_mission
     from quadc.robot import Robot
@@ -238,6 +241,8 @@ def simulate_command(
 
     if video is not None:
         refuse_existing([video], overwrite)
+        if not Path(video).resolve().parent.is_dir():
+            raise InputError(f"{video}: folder {Path(video).parent} does not exist")
     mission = load_mission(mission_file)
     terrain = Terrain.from_mission(mission)
     traj = read_table(table)

@@ -70,17 +70,19 @@ if TYPE_CHECKING:
 
 # --- the servos ----------------------------------------------------------------------------
 #: Position gain of every joint servo [Nm/rad]. A knee of a three-leg stance carries up to
-#: ~45 Nm, so the static error stays below 0.015 rad and the body sags ~4 mm below the plan
-#: while standing. Softer servos let the body sag and sway enough that feet slip: at 1000 a
-#: crawl of 0.2 m on level ground covers only 0.085 m, at 3000 it covers 0.198 m. Stiffer
-#: ones change nothing once a foot that lands early drives its servo into the 61 Nm limit.
+#: ~50 Nm, so the static error stays below 0.02 rad, and a standing body sits ~5 mm below
+#: the plan (servo and contact compliance together). Softer servos let the body sag and
+#: sway enough that feet slip: at 1000 a crawl of 0.2 m on level ground covers only 0.085 m,
+#: at 3000 it covers 0.198 m. Stiffer ones change nothing once a foot that lands early
+#: drives its servo into the 61 Nm limit.
 KP = 3000.0
 #: Velocity gain of every joint servo [Nm·s/rad]: with the armature and a leg's inertia about
 #: its joint (~0.1 kg·m²) the servo is about critically damped, 2·sqrt(kp·I) ≈ 35.
 KV = 40.0
 #: Armature of every joint [kg·m²]: the reflected rotor inertia of a geared module, rotor
-#: inertia ~5e-6 kg·m² times a gear ratio of 100 squared. It also keeps the light hip and
-#: shank links numerically stiff enough for the 2 ms step.
+#: inertia ~5e-6 kg·m² times a gear ratio of 100 squared. It bounds a joint's effective
+#: inertia from below, so the servo's frequency sqrt(kp / I) stays ~220 rad/s, well within
+#: the 2 ms step (ω·dt ≈ 0.45) even for the light shank and foot.
 ARMATURE = 0.05
 #: Physics step [s], with ``implicitfast``. At 1 ms the standing and crawling tables give the
 #: same errors to 0.5 mm, at 4 ms to 1 mm; 2 ms keeps a factor of two in hand for the hard
@@ -223,7 +225,7 @@ def with_stone_seed(terrain: Terrain, seed: int | None) -> Terrain:
     Raises:
         SimInputError: the seed is not an integer in 0 .. 2^63 - 1.
     """
-    if seed is None or not stone_seeds(terrain):
+    if seed is None:
         return terrain
     if (
         isinstance(seed, bool)
@@ -231,6 +233,8 @@ def with_stone_seed(terrain: Terrain, seed: int | None) -> Terrain:
         or not (0 <= int(seed) < 2**63)
     ):
         raise SimInputError(f"a stone seed must be an integer in 0 .. 2^63 - 1 (got {seed!r})")
+    if not stone_seeds(terrain):
+        return terrain
     segments = [
         dataclasses.replace(s, seed=int(seed)) if isinstance(s, Stones) else s
         for s in terrain.segments
@@ -587,6 +591,7 @@ class _Video:
 
     def __init__(self, mujoco: Any, sim: SimModel, path: Path, notes: list[str]) -> None:
         self.writer: Any = None
+        self.renderer: Any = None
         self.path = path
         self.tmp = path.with_name(f".{path.name}.tmp{os.getpid()}{path.suffix}")
         try:
@@ -599,7 +604,6 @@ class _Video:
         except Exception as err:  # no EGL/OSMesa, no imageio-ffmpeg: skip the video
             notes.append(f"no video: {type(err).__name__}: {err}".strip())
             self.close(keep=False)
-            self.writer = None
             return
         self.shadow_flag = mujoco.mjtRndFlag.mjRND_SHADOW
         self.camera = mujoco.MjvCamera()
@@ -618,11 +622,15 @@ class _Video:
         self.writer.append_data(self.renderer.render())
 
     def close(self, keep: bool) -> str | None:
-        if getattr(self, "writer", None) is not None:
+        """Finish the file (renamed into place when ``keep``); the path written, or None."""
+        wrote = self.writer is not None
+        if self.writer is not None:
             self.writer.close()
-        if getattr(self, "renderer", None) is not None:
+            self.writer = None
+        if self.renderer is not None:
             self.renderer.close()
-        if keep and self.writer is not None and self.tmp.exists():
+            self.renderer = None
+        if keep and wrote and self.tmp.exists():
             os.replace(self.tmp, self.path)
             return str(self.path)
         if self.tmp.exists():

@@ -133,6 +133,13 @@ def test_existing_video_is_not_overwritten(good: Path, tmp_path: Path) -> None:
     assert video.read_bytes() == b"keep"
 
 
+def test_video_in_a_missing_folder_exits_2(good: Path, tmp_path: Path) -> None:
+    video = tmp_path / "nowhere" / "replay.mp4"
+    result = simulate(good, "--mission", MISSIONS / "gap.yaml", "--video", video)
+    assert result.exit_code == 2
+    assert "does not exist" in result.stderr
+
+
 def test_missing_mujoco_exits_2_naming_the_extra(
     good: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
