@@ -27,10 +27,17 @@ class Thresholds:
             ~3 m/s² and so within the quasi-static assumption of the stability check.
         speed_tolerance: relative slack on the URDF velocity limit for the sampled table [-]:
             finite differences of exactly representable motion at the limit.
+        accel_tolerance: relative slack on ``joint_accel`` for the second differences of the
+            sampled table [-], for the same reason.
+        torque_tolerance: relative slack on the URDF effort limit [-]: the statics QP's
+            answers are verified to about 1e-6, so a torque exactly at the limit may come out
+            a hair above it.
         slip_tolerance: largest displacement of a loaded foot (or resting wheel) in the world
-            between two samples of one stance [m].
-        contact_tolerance: largest distance of a loaded foot's centre from one foot radius
-            above the surface [m].
+            from where its stance began [m].
+        contact_tolerance: largest distance of a loaded foot's sphere (or a resting wheel's
+            rim) from the surface, either way [m]; a free foot (or a lifted body) closer to the
+            surface than this counts as touching it, except while it is moving away from or
+            towards its stance (lift-off and touch-down).
         clearance: least distance between a link and the terrain or another link that does not
             count as a collision [m].
     """
@@ -39,6 +46,8 @@ class Thresholds:
     friction: float = 0.6
     joint_accel: float = 10.0
     speed_tolerance: float = 1e-6
+    accel_tolerance: float = 1e-6
+    torque_tolerance: float = 1e-6
     slip_tolerance: float = 1e-3
     contact_tolerance: float = 2e-3
     clearance: float = 0.0

@@ -1,1 +1,148 @@
-"""The feasibility checker: one check per module, each returning structured violations."""
+"""The feasibility checker: one check per module, each returning structured violations.
+
+``quadc check`` is the gate every table passes before it reaches the robot, including tables
+edited by hand or made elsewhere, so it works from the Trajectory, the Terrain and the Robot
+alone (DESIGN §1), never from the planner's intentions. :func:`run_checks` builds one
+:class:`~quadc.check.context.CheckContext` and runs every check on it:
+
+=================  ==========================================================================
+module             kinds
+=================  ==========================================================================
+``joints``         ``joint_limit``, ``joint_speed``, ``joint_accel``
+``stability``      ``stability``
+``torque``         ``torque``, ``friction`` (the statics QP of :mod:`quadc.check.statics`)
+``collision``      ``collision``
+``slip``           ``slip``
+``contact``        ``contact``
+=================  ==========================================================================
+
+Thresholds come from the URDF and :class:`quadc.limits.Thresholds` (the mission's
+``limits``). The report's :meth:`CheckReport.to_json` is the document ``quadc check --json``
+prints (DESIGN §5).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from quadc.check import collision, contact, joints, slip, stability, torque
+from quadc.check.context import CheckContext
+from quadc.check.violation import KINDS, CheckResult, Violation
+from quadc.limits import DEFAULT_THRESHOLDS, Thresholds
+from quadc.robot import Robot
+from quadc.terrain import Terrain
+from quadc.trajectory import Trajectory
+
+#: The checks in the order they run: name → function of a context.
+CHECKS: Mapping[str, Callable[[CheckContext], CheckResult]] = {
+    "joints": joints.check,
+    "stability": stability.check,
+    "torque": torque.check,
+    "collision": collision.check,
+    "slip": slip.check,
+    "contact": contact.check,
+}
+
+
+def _json_value(value: Any) -> Any:
+    if isinstance(value, float | np.floating):
+        return float(value) if math.isfinite(value) else None
+    if isinstance(value, np.integer):
+        return int(value)
+    if isinstance(value, dict):
+        return {k: _json_value(v) for k, v in value.items()}
+    return value
+
+
+@dataclass(frozen=True)
+class CheckReport:
+    """The verdict on one table.
+
+    Attributes:
+        ok: no violation.
+        samples: number of samples checked.
+        violations: every violation, in time order (then by kind).
+        summary: figures of the whole table: ``min_stability_margin`` [m],
+            ``max_torque_fraction`` [-], ``max_speed_fraction`` [-], ``min_clearance`` [m]
+            (the smallest leg–terrain distance, feet excluded), and the others the checks
+            add (see each check); plus ``violations_by_kind``.
+        series: per-sample curves (N,) for the report's figures, by name; ``time`` included.
+    """
+
+    ok: bool
+    samples: int
+    violations: list[Violation]
+    summary: dict[str, Any]
+    series: dict[str, np.ndarray]
+
+    def to_json(self) -> dict[str, Any]:
+        """``{"ok", "samples", "violations", "summary"}`` as DESIGN §5 prints it.
+
+        Non-finite figures (a stance without any support has a margin of −inf) are null.
+        """
+        return {
+            "ok": self.ok,
+            "samples": self.samples,
+            "violations": [v.to_json() for v in self.violations],
+            "summary": _json_value(self.summary),
+        }
+
+
+def report(
+    ctx: CheckContext, checks: Mapping[str, Callable[[CheckContext], CheckResult]] = CHECKS
+) -> CheckReport:
+    """Run checks on a context and gather their results into one report."""
+    violations: list[Violation] = []
+    summary: dict[str, Any] = {}
+    series: dict[str, np.ndarray] = {"time": ctx.time}
+    for function in checks.values():
+        result = function(ctx)
+        violations += result.violations
+        summary.update(result.summary)
+        series.update(result.series)
+    order = {kind: i for i, kind in enumerate(KINDS)}
+    violations.sort(key=lambda v: (v.time, order.get(v.kind, len(order))))
+    counts = {kind: 0 for kind in KINDS}
+    for v in violations:
+        counts[v.kind] = counts.get(v.kind, 0) + 1
+    summary["violations_by_kind"] = {k: n for k, n in counts.items() if n}
+    summary["duration"] = float(ctx.time[-1])
+    return CheckReport(
+        ok=not violations, samples=ctx.n, violations=violations, summary=summary, series=series
+    )
+
+
+def run_checks(
+    trajectory: Trajectory,
+    terrain: Terrain,
+    robot: Robot,
+    thresholds: Thresholds = DEFAULT_THRESHOLDS,
+) -> CheckReport:
+    """Check a table on a terrain with a robot.
+
+    Args:
+        trajectory: the table.
+        terrain: the terrain it runs on (the mission's).
+        robot: the robot it drives (its URDF limits are the joint limits).
+        thresholds: check thresholds, the mission's ``limits``.
+
+    Returns:
+        The report; ``report.ok`` is the verdict.
+    """
+    return report(CheckContext(trajectory, terrain, robot, thresholds))
+
+
+__all__ = [
+    "CHECKS",
+    "CheckContext",
+    "CheckReport",
+    "CheckResult",
+    "Violation",
+    "report",
+    "run_checks",
+]

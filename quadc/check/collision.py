@@ -1,0 +1,345 @@
+"""Collision: links against the terrain, leg against leg and against the body (DESIGN §6).
+
+Only feet may touch the terrain (the contact check judges how), and the wheels and the body's
+underside while the body rests or the robot is labelled ``sprawling``. Every other link — hips,
+thighs, shanks; the body and its wheels otherwise — must keep at least
+:attr:`~quadc.limits.Thresholds.clearance` from the solid terrain (sand at its unloaded rim,
+the laid stones). Legs must keep it from each other and from the body; shapes on the same
+body or on a parent and its child (a thigh and its shank, a hip and the body) are not
+compared, since their joint holds them together.
+
+Two phases, so that the cost grows with the number of near pairs:
+
+1. Broad phase, vectorised over all samples: each link is held in a few spheres (at most
+   :data:`~quadc.check.geometry.COVER_SLACK` beyond it), measured exactly against the
+   terrain's envelope boxes (:class:`~quadc.check.geometry.TerrainGeometry`); link pairs by
+   their axis-aligned boxes in the base frame. Both give lower bounds of the true distance.
+2. Narrow phase: every (sample, link, box) or (sample, link, link) whose bound is below
+   ``clearance +`` :data:`NARROW_BAND` is measured exactly with coal (``coal.distance``, signed:
+   negative is the penetration depth), the link placed by the sample's link pose times the
+   geometry's placement in its link frame (``robot.collision_model``).
+
+So a reported clearance is exact whenever it is below ``clearance + NARROW_BAND``, and above
+that it is a lower bound, at most :data:`CLEARANCE_CAP`.
+"""
+
+from __future__ import annotations
+
+import coal
+import numpy as np
+
+from quadc.check.context import CheckContext
+from quadc.check.geometry import BoxSet, Placement, RobotGeometry
+from quadc.check.violation import CheckResult, Violation, grouped
+
+KINDS = ("collision",)
+
+#: Pairs whose broad-phase bound is within this of the clearance are measured exactly [m].
+NARROW_BAND = 0.01
+#: Links whose single bounding sphere comes this close to the terrain are bounded again by
+#: their tighter spheres [m]; so reported clearances below it are within about
+#: :data:`~quadc.check.geometry.COVER_SLACK` of the truth, and above it coarser bounds.
+REFINE = 0.1
+#: Clearances are reported up to this [m]: beyond it nothing is near.
+CLEARANCE_CAP = 0.5
+
+
+def _transform(where: Placement, k: int) -> coal.Transform3s:
+    return coal.Transform3s(
+        np.ascontiguousarray(where.rotation[k]), np.ascontiguousarray(where.origin[k])
+    )
+
+
+def _distance(
+    geom_a: object, tf_a: coal.Transform3s, geom_b: object, tf_b: coal.Transform3s
+) -> float:
+    request = coal.DistanceRequest()
+    request.enable_signed_distance = True
+    return float(coal.distance(geom_a, tf_a, geom_b, tf_b, request, coal.DistanceResult()))
+
+
+class _Terrain:
+    """Distances from the robot's links to the terrain, for samples and shapes that count.
+
+    Attributes:
+        distance: (N, G) [m]; ``inf`` for shapes and samples that are not checked (feet;
+            the body and wheels while they may touch).
+        legs, body: indices of the leg shapes (hips, thighs, shanks) and the body's.
+    """
+
+    def __init__(self, ctx: CheckContext, cutoff: float) -> None:
+        self.ctx = ctx
+        geom = ctx.robot_geometry
+        poses = ctx.shape_poses
+        n = ctx.n
+        self.legs = geom.indices("HIP", "THIGH", "SHANK")
+        self.body = geom.indices("base", "WHEEL")
+        self.distance = np.full((n, len(geom)), np.inf)
+        self.box = np.full((n, len(geom)), -1)  # nearest box, where measured exactly
+        self.stone = np.zeros((n, len(geom)), dtype=bool)  # that box is a stone
+        checked = np.zeros((n, len(geom)), dtype=bool)
+        checked[:, self.legs] = True
+        checked[:, self.body] = ~ctx.body_allowed[:, None]
+        envelope = ctx.terrain_geometry.envelope
+
+        # Coarse: one sphere per shape.
+        rows, shapes = np.nonzero(checked)
+        if rows.size == 0:
+            return
+        origins = np.empty((rows.size, 3))
+        radii = np.empty(rows.size)
+        for g in np.unique(shapes).tolist():
+            at = shapes == g
+            origins[at] = poses[g].origin[rows[at]]
+            radii[at] = geom.shapes[g].bound_radius
+        coarse = envelope.signed_distance(origins, radii, CLEARANCE_CAP)
+        self.distance[rows, shapes] = coarse
+
+        # Fine: each near shape's covering spheres.
+        rows, shapes = np.nonzero(self.distance < REFINE)
+        if rows.size:
+            centres, radii_list, spans = [], [], []
+            for g in np.unique(shapes).tolist():
+                at = np.flatnonzero(shapes == g)
+                c = geom.spheres(g, poses[g].rows(rows[at]))
+                centres.append(c.reshape(-1, 3))
+                radii_list.append(np.full(c.shape[0] * c.shape[1], geom.shapes[g].cover_radius))
+                spans.append((at, c.shape[1]))
+            fine = envelope.signed_distance(
+                np.concatenate(centres), np.concatenate(radii_list), REFINE
+            )
+            start = 0
+            for at, k in spans:
+                part = fine[start : start + at.size * k].reshape(at.size, k).min(axis=1)
+                start += at.size * k
+                r, g = rows[at], shapes[at]
+                self.distance[r, g] = np.maximum(self.distance[r, g], part)
+        self._narrow(cutoff)
+        self.distance = np.minimum(self.distance, CLEARANCE_CAP)
+
+    def _narrow(self, cutoff: float) -> None:
+        ctx, geom = self.ctx, self.ctx.robot_geometry
+        poses = ctx.shape_poses
+        rows, shapes = np.nonzero(self.distance < cutoff)
+        if rows.size == 0:
+            return
+        terrain = ctx.terrain_geometry
+        exact = np.full(rows.size, np.inf)
+        best_box = np.full(rows.size, -1)
+        best_stone = np.zeros(rows.size, dtype=bool)
+        centres, radii, owners = [], [], []
+        for g in np.unique(shapes).tolist():
+            at = np.flatnonzero(shapes == g)
+            c = geom.spheres(g, poses[g].rows(rows[at]))
+            centres.append(c.reshape(-1, 3))
+            radii.append(np.full(c.shape[0] * c.shape[1], geom.shapes[g].cover_radius))
+            owners.append(np.repeat(at, c.shape[1]))
+        points, radius, owner = map(np.concatenate, (centres, radii, owners))
+        sets: tuple[tuple[BoxSet, bool], ...] = ((terrain.solid, False), (terrain.stones, True))
+        for boxes, is_stone in sets:
+            sphere, box = boxes.near(points, radius, cutoff)
+            if sphere.size == 0:
+                continue
+            pairs = np.unique(np.stack([owner[sphere], box], axis=1), axis=0)
+            objects = boxes.coal_objects
+            for c_index, b in pairs.tolist():
+                k, g = int(rows[c_index]), int(shapes[c_index])
+                d = _distance(geom.shapes[g].geometry, _transform(poses[g], k), *objects[b])
+                if d < exact[c_index]:
+                    exact[c_index], best_box[c_index], best_stone[c_index] = d, b, is_stone
+        # Boxes the narrow phase did not measure are at least `cutoff` away (broad phase).
+        bound = np.maximum(self.distance[rows, shapes], cutoff)
+        self.distance[rows, shapes] = np.minimum(exact, bound)
+        measured = exact <= bound
+        self.box[rows[measured], shapes[measured]] = best_box[measured]
+        self.stone[rows[measured], shapes[measured]] = best_stone[measured]
+
+    def what(self, k: int, g: int) -> str:
+        """The terrain box a shape is nearest to, for messages."""
+        b = int(self.box[k, g])
+        if b < 0:
+            return "the terrain"
+        terrain = self.ctx.terrain_geometry
+        box = (terrain.stones if self.stone[k, g] else terrain.solid).boxes[b]
+        if box.segment < 0:
+            return "the ground"
+        seg = self.ctx.terrain.segments[box.segment]
+        return f"the {box.kind.replace('_', ' ')} of terrain.{box.segment} ({seg.type})"
+
+
+def _blocks(geom: RobotGeometry) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
+    """Groups of self-collision pairs culled together: (shapes A, shapes B, pair indices).
+
+    Leg against leg (whole legs), leg against the body (the leg without its hip, which the
+    body holds), and within a leg (the hip against the shank and foot).
+    """
+    pairs = geom.self_pairs
+    leg_of = np.array([s.leg for s in geom.shapes])
+    part_of = np.array([s.part for s in geom.shapes])
+    legs = [leg for leg in dict.fromkeys(leg_of.tolist()) if leg != "body"]
+    groups: list[tuple[np.ndarray, np.ndarray]] = []
+    for a, leg in enumerate(legs):
+        for other in legs[a + 1 :]:
+            groups.append((np.flatnonzero(leg_of == leg), np.flatnonzero(leg_of == other)))
+        outer = np.flatnonzero((leg_of == leg) & (part_of != "HIP"))
+        groups.append((outer, np.flatnonzero(leg_of == "body")))
+        hip = np.flatnonzero((leg_of == leg) & (part_of == "HIP"))
+        partners = np.setdiff1d(pairs[np.isin(pairs, hip).any(axis=1)], hip)
+        groups.append((hip, np.intersect1d(partners, outer)))
+    out = []
+    claimed = np.zeros(len(pairs), dtype=bool)
+    for a, b in groups:
+        inside = (np.isin(pairs[:, 0], a) & np.isin(pairs[:, 1], b)) | (
+            np.isin(pairs[:, 0], b) & np.isin(pairs[:, 1], a)
+        )
+        inside &= ~claimed
+        claimed |= inside
+        if inside.any():
+            out.append((a, b, np.flatnonzero(inside)))
+    if not claimed.all():  # pairs of an unusual model: compared without group culling
+        every = np.arange(len(geom.shapes))
+        out.append((every, every, np.flatnonzero(~claimed)))
+    return out
+
+
+def _self_distances(ctx: CheckContext, cutoff: float) -> np.ndarray:
+    """Distances (N, P) of the self-collision pairs: exact below ``cutoff``, else bounds."""
+    geom = ctx.robot_geometry
+    poses = ctx.shape_poses
+    pairs = geom.self_pairs
+    n = ctx.n
+    # Axis-aligned bounding boxes, shape-major (G, N, 3), and of groups of shapes.
+    lo = np.empty((len(geom), n, 3))
+    hi = np.empty((len(geom), n, 3))
+    for g, where in enumerate(poses):
+        half = geom.half_extent(g, where.rotation)
+        lo[g] = where.origin - half
+        hi[g] = where.origin + half
+    groups: dict[tuple[int, ...], tuple[np.ndarray, np.ndarray]] = {}
+
+    def group(shapes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        key = tuple(shapes.tolist())
+        if key not in groups:
+            groups[key] = (lo[shapes].min(axis=0), hi[shapes].max(axis=0))
+        return groups[key]
+
+    def gap(lo_a: np.ndarray, hi_a: np.ndarray, lo_b: np.ndarray, hi_b: np.ndarray) -> np.ndarray:
+        apart = np.maximum(lo_b - hi_a, lo_a - hi_b)
+        return np.sqrt(np.square(np.maximum(apart, 0.0)).sum(axis=-1))
+
+    out = np.empty((n, len(pairs)))
+    for a, b, members in _blocks(geom):
+        bound = gap(*group(a), *group(b))
+        out[:, members] = bound[:, None]
+        rows = np.flatnonzero(bound < cutoff)
+        if rows.size == 0:
+            continue
+        for p in members.tolist():
+            i, j = pairs[p]
+            d = gap(lo[i, rows], hi[i, rows], lo[j, rows], hi[j, rows])
+            out[rows, p] = np.maximum(out[rows, p], d)
+            # A link against the body's box: its spheres measured exactly against the box
+            # are a tighter bound, which keeps thighs beside the body out of the narrow phase.
+            if geom.shapes[j].kind == "box":
+                i, j = j, i
+            box, other = geom.shapes[i], geom.shapes[j]
+            near = rows[out[rows, p] < cutoff]
+            if box.kind != "box" or other.kind == "box" or near.size == 0:
+                continue
+            centres = geom.spheres(j, poses[j].rows(near))
+            local = (centres - poses[i].origin[near, None]) @ poses[i].rotation[near]
+            q = np.abs(local) - box.half
+            inside = np.minimum(q.max(axis=2), 0.0)
+            sphere = np.sqrt(np.square(np.maximum(q, 0.0)).sum(axis=2)) + inside
+            out[near, p] = np.maximum(out[near, p], (sphere - other.cover_radius).min(axis=1))
+    rows, cols = np.nonzero(out < cutoff)
+    for k, p in zip(rows.tolist(), cols.tolist(), strict=True):
+        a, b = (int(v) for v in pairs[p])
+        out[k, p] = _distance(
+            geom.shapes[a].geometry,
+            _transform(poses[a], k),
+            geom.shapes[b].geometry,
+            _transform(poses[b], k),
+        )
+    return np.minimum(out, CLEARANCE_CAP)
+
+
+def check(ctx: CheckContext) -> CheckResult:
+    """Check every link against the terrain and the legs against each other and the body."""
+    clearance = ctx.thresholds.clearance
+    cutoff = clearance + NARROW_BAND
+    geom = ctx.robot_geometry
+    time = ctx.time
+    terrain = _Terrain(ctx, cutoff)
+    violations: list[Violation] = []
+
+    for g in np.concatenate([terrain.legs, terrain.body]).tolist():
+        shape = geom.shapes[g]
+        d = terrain.distance[:, g]
+
+        def message(
+            k: int, g: int = g, d: np.ndarray = d, link: str = shape.link, leg: str = shape.leg
+        ) -> str:
+            verb = (
+                f"penetrates {terrain.what(k, g)} by"
+                if d[k] < 0
+                else (f"comes within {clearance * 1000:.0f} mm of {terrain.what(k, g)}:")
+            )
+            depth = abs(d[k]) * 1000 if d[k] < 0 else d[k] * 1000
+            only = (
+                "only feet may touch the terrain"
+                if leg != "body"
+                else "the body and its wheels may touch it only while resting or sprawling"
+            )
+            return f"{link} {verb} {depth:.1f} mm; {only}"
+
+        violations += grouped(
+            "collision", time, d < clearance, d, clearance, message, leg=shape.leg, worst="min"
+        )
+
+    pairs = geom.self_pairs
+    self_distance = _self_distances(ctx, cutoff)
+    for p, (a, b) in enumerate(pairs.tolist()):
+        first, second = geom.shapes[a], geom.shapes[b]
+        if first.leg == "body":
+            first, second = second, first
+        d = self_distance[:, p]
+
+        def self_message(
+            k: int, d: np.ndarray = d, x: str = first.link, y: str = second.link
+        ) -> str:
+            what = (
+                f"overlap by {-d[k] * 1000:.1f} mm"
+                if d[k] < 0
+                else (f"come within {d[k] * 1000:.1f} mm")
+            )
+            return f"{x} and {y} {what}; legs must keep clear of each other and of the body"
+
+        violations += grouped(
+            "collision",
+            time,
+            d < clearance,
+            d,
+            clearance,
+            self_message,
+            leg=first.leg,
+            worst="min",
+        )
+
+    legs = terrain.distance[:, terrain.legs].min(axis=1)
+    body = terrain.distance[:, terrain.body].min(axis=1) if terrain.body.size else None
+    body = np.minimum(body, CLEARANCE_CAP) if body is not None else np.full(ctx.n, CLEARANCE_CAP)
+    self_min = self_distance.min(axis=1) if pairs.size else np.full(ctx.n, CLEARANCE_CAP)
+    violations.sort(key=lambda v: v.time)
+    return CheckResult(
+        violations=violations,
+        summary={
+            "min_clearance": float(legs.min()),
+            "min_body_clearance": float(body.min()),
+            "min_self_clearance": float(self_min.min()),
+        },
+        series={"clearance": legs, "body_clearance": body, "self_clearance": self_min},
+    )
+
+
+__all__ = ["CLEARANCE_CAP", "KINDS", "NARROW_BAND", "REFINE", "check"]

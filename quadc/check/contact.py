@@ -1,0 +1,173 @@
+"""Contact flags against the geometry: loaded means on the surface, free means off it.
+
+A foot is a sphere on the ``<leg>_FOOT`` frame (DESIGN §2); its gap is the signed distance of
+the sphere to the terrain (:class:`~quadc.check.context.Gaps`), 0 when it rests on it.
+
+- A foot flagged loaded must rest on the support surface: a gap within
+  ±:attr:`~quadc.limits.Thresholds.contact_tolerance`, or up to the surface's band above it —
+  on sand anywhere between the loaded surface z0 + height − sink and the unloaded rim, on a
+  stones case anywhere between its floor (where the planner, which cannot know the stones,
+  sends it) and the top of the laid stones, stone_size above.
+- A foot flagged free must be clear of the solid terrain (unloaded sand, laid stones): a gap
+  above the tolerance. Within it the foot is on the surface, below it inside the terrain;
+  both are violations unless the foot is lifting off (the free stretch follows a stance and
+  the gap to the support surface grows from sample to sample until the foot is clear) or
+  touching down (the mirror image): a time law that leaves the ground smoothly spends a few
+  samples within a millimetre of it, and a foot leaving the sand rises through it.
+- The wheels, reported as the leg ``body``, follow the same rules with ``body_contact``: while
+  the body rests, every wheel's rim must be on the surface; while it is lifted, the wheels
+  must be clear of it.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from quadc.check.context import CheckContext
+from quadc.check.violation import CheckResult, Violation, grouped, runs
+from quadc.robot import LEGS
+
+KINDS = ("contact",)
+
+#: A gap must grow by more than this from one sample to the next to count as lifting off
+#: (or shrink, touching down) [m]: above the rounding of IK, below any real motion.
+_MOVING = 1e-9
+
+
+def transit(free: np.ndarray, gap: np.ndarray, near: np.ndarray) -> np.ndarray:
+    """Free samples excused from being near the surface: lift-off and touch-down.
+
+    Args:
+        free: the contact is flagged free (N,).
+        gap: its gap to the support surface (N,) [m].
+        near: the contact is still near the surface there (N,).
+
+    Returns:
+        Samples (N,) of a free stretch that lie on its lift-off ramp (right after a stance,
+        near the surface, the gap growing at every sample) or its touch-down ramp (right
+        before a stance, near the surface, the gap shrinking at every sample).
+    """
+    n = free.shape[0]
+    rising = np.zeros(n, dtype=bool)
+    rising[:-1] = gap[1:] > gap[:-1] + _MOVING
+    falling = np.zeros(n, dtype=bool)
+    falling[1:] = gap[:-1] > gap[1:] + _MOVING
+    out = np.zeros(n, dtype=bool)
+    starts, stops = runs(free)
+    for a, b in zip(starts.tolist(), stops.tolist(), strict=True):
+        if a > 0:
+            ok = near[a:b] & rising[a:b]
+            length = b - a if ok.all() else int(np.argmin(ok))
+            out[a : a + length] = True
+        if b < n:
+            ok = (near[a:b] & falling[a:b])[::-1]
+            length = b - a if ok.all() else int(np.argmin(ok))
+            out[b - length : b] = True
+    return out
+
+
+def check(ctx: CheckContext) -> CheckResult:
+    """Check the contact flags against where the feet and the wheels are."""
+    tol = ctx.thresholds.contact_tolerance
+    time = ctx.time
+    traj = ctx.trajectory
+    violations: list[Violation] = []
+    feet, wheels = ctx.foot_gaps, ctx.wheel_gaps
+    error = np.zeros((ctx.n, 5))  # distance outside the accepted band [m], for the summary
+
+    def mm(value: float) -> str:
+        return f"{round(value * 1000, 1) + 0.0:.1f} mm"  # + 0.0: no "-0.0 mm"
+
+    def loaded_rules(
+        who: str, what: str, loaded: np.ndarray, gap: np.ndarray, band: np.ndarray, leg: str
+    ) -> np.ndarray:
+        high = band + tol
+        low = loaded & (gap < -tol)
+        above = loaded & (gap > high)
+
+        def low_message(k: int) -> str:
+            return f"{who} is flagged {what} but is {mm(-gap[k])} inside the terrain"
+
+        def high_message(k: int) -> str:
+            extra = f" (up to {mm(band[k])} on this surface)" if band[k] > 0 else ""
+            return (
+                f"{who} is flagged {what} but is {mm(gap[k])} above the surface; it must rest "
+                f"within {mm(tol)} of it{extra}"
+            )
+
+        violations.extend(
+            grouped("contact", time, low, gap, -tol, low_message, leg=leg, worst="min")
+        )
+        violations.extend(grouped("contact", time, above, gap, high, high_message, leg=leg))
+        return np.where(loaded, np.maximum(np.maximum(-tol - gap, gap - high), 0.0), 0.0)
+
+    def free_rules(
+        who: str, what: str, free: np.ndarray, solid: np.ndarray, support: np.ndarray, leg: str
+    ) -> np.ndarray:
+        near = solid <= tol
+        excused = transit(free, support, near & (support >= -tol))
+        below = free & (solid < -tol) & ~excused
+        on = free & near & ~below & ~excused
+
+        def below_message(k: int) -> str:
+            return f"{who} is flagged {what} but is {mm(-solid[k])} inside the terrain"
+
+        def on_message(k: int) -> str:
+            return (
+                f"{who} is flagged {what} but rests on the surface (gap {mm(solid[k])}, within "
+                f"{mm(tol)}) without lifting off or touching down"
+            )
+
+        violations.extend(
+            grouped("contact", time, below, solid, -tol, below_message, leg=leg, worst="min")
+        )
+        violations.extend(
+            grouped("contact", time, on, solid, tol, on_message, leg=leg, worst="min")
+        )
+        return np.where(below | on, np.maximum(tol - solid, 0.0), 0.0)
+
+    for i, leg in enumerate(LEGS):
+        loaded = traj.contacts[:, i]
+        err_loaded = loaded_rules(
+            f"{leg} foot", "loaded", loaded, feet.support[:, i], feet.band[:, i], leg
+        )
+        err_free = free_rules(
+            f"{leg} foot", "free", ~loaded, feet.solid[:, i], feet.support[:, i], leg
+        )
+        error[:, i] = np.maximum(err_loaded, err_free)
+
+    resting = traj.body_contact
+    body_error = np.zeros(ctx.n)
+    for i, leg in enumerate(LEGS):
+        body_error = np.maximum(
+            body_error,
+            loaded_rules(
+                f"the body's {leg} wheel",
+                "resting",
+                resting,
+                wheels.support[:, i],
+                wheels.band[:, i],
+                "body",
+            ),
+        )
+    body_error = np.maximum(
+        body_error,
+        free_rules(
+            "the body",
+            "lifted",
+            ~resting,
+            wheels.solid.min(axis=1),
+            wheels.support.min(axis=1),
+            "body",
+        ),
+    )
+    error[:, 4] = body_error
+    violations.sort(key=lambda v: v.time)
+    return CheckResult(
+        violations=violations,
+        summary={"max_contact_error": float(error.max())},
+        series={"contact_error": error.max(axis=1)},
+    )
+
+
+__all__ = ["KINDS", "check", "transit"]
