@@ -8,6 +8,7 @@ import os
 import shutil
 import sys
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -25,6 +26,7 @@ from quadc.sim import (  # noqa: E402
     KP,
     KV,
     SimInputError,
+    SimModel,
     SimReport,
     SimulatorUnavailableError,
     alternate_seed,
@@ -77,7 +79,7 @@ def shift() -> Trajectory:
     return body_shift_table()
 
 
-def run(traj: Trajectory, terrain: Terrain, robot: Robot, **kwargs: object) -> SimReport:
+def run(traj: Trajectory, terrain: Terrain, robot: Robot, **kwargs: Any) -> SimReport:
     """Replay with the table's own last body x as the goal (a short table, not a mission)."""
     return simulate(traj, terrain, robot, goal_x=float(traj.base_position[-1, 0]), **kwargs)
 
@@ -241,7 +243,7 @@ def test_two_stone_seeds_lay_two_layouts(robot: Robot, stones: Terrain) -> None:
     again = build_model(robot, with_stone_seed(stones, 7))
     assert moved.stone_seeds == (8,)
 
-    def layout(sim: object) -> np.ndarray:
+    def layout(sim: SimModel) -> np.ndarray:
         ids = sorted(g for g, b in sim.terrain_geoms.items() if b.kind == "stone")
         m = sim.model
         return np.hstack([m.geom_pos[ids], m.geom_size[ids], m.geom_quat[ids]])
@@ -337,7 +339,7 @@ def test_collapsing_legs_are_a_fall_onto_the_wheels(
 ) -> None:
     report = run(broken_collapse(shift, start_s=0.8), flat, robot)
     assert not report.ok
-    assert report.fell
+    assert report.fell and report.fall_time is not None
     assert 0.8 < report.fall_time < 1.6
     assert report.reasons[0].startswith(f"fall: at t = {report.fall_time:.3f} s the body is")
     assert "below the planned height" in report.reasons[0]
@@ -419,7 +421,8 @@ def test_bad_parameters_are_refused(
     robot: Robot, flat: Terrain, shift: Trajectory, field: str
 ) -> None:
     with pytest.raises(SimInputError, match=field):
-        simulate(shift, flat, robot, **{field: -1.0})
+        kwargs: dict[str, Any] = {field: -1.0}
+        simulate(shift, flat, robot, **kwargs)
 
 
 def test_missing_mujoco_names_the_extra(
