@@ -301,5 +301,97 @@ def simulate_command(
                      else "")
 
 
+@main.command("check")
+@click.argument("table", type=click.Path(dir_okay=False))
+@click.option(
+    "--mission",
+    "mission_file",
+    type=click.Path(dir_okay=False),
+    required=True,
+    help="The mission to check against: its terrain, robot and limits.",
+)
+@json_option
+@library_errors
+def check_command(table: str, mission_file: str, as_json: bool) -> None:
+    """Check TABLE (.csv or .mcap) for feasibility on MISSION's terrain.
+
+    Joint limits, speed and acceleration, static stability, torques and friction (a statics
+    QP), collisions, slip and contact flags, from the table, the terrain and the robot alone.
+    Exit 0 when nothing is violated, 1 with the violations, 2 for bad input.
+    """
+    from contextlib import nullcontext
+
+    from rich.markup import escape
+    from rich.table import Table
+
+    from quadc.check import run_checks
+    from quadc.check.violation import UNITS
+    from quadc.exceptions import InputError
+    from quadc.mission import load_mission
+    from quadc.robot import Robot
+    from quadc.terrain import Terrain
+    from quadc.trajectory import read_table
+
+    mission = load_mission(mission_file)
+    traj = read_table(table)
+    robot = Robot(mission.robot)
+    if robot.urdf_sha256 != traj.meta.urdf_sha256:
+        raise InputError(
+            f"{table}: the table was made for robot {traj.meta.robot} with "
+            f"urdf_sha256={traj.meta.urdf_sha256}, but the mission's robot {robot.urdf_path} "
+            f"has urdf_sha256={robot.urdf_sha256}; check it with the mission of its robot"
+        )
+    terrain = Terrain.from_mission(mission)
+    busy = err.status(f"checking {traj.n} samples") if err.is_terminal else nullcontext()
+    with busy:
+        result = run_checks(traj, terrain, robot, mission.limits)
+    if as_json:
+        print_json(result.to_json())
+    else:
+        if traj.meta.mission != mission.name:
+            err.print(
+                escape(
+                    f"note: the table is for mission {traj.meta.mission!r}, "
+                    f"checked on {mission.name!r}"
+                )
+            )
+        shown = 50
+        if result.violations:
+            listing = Table(
+                title=escape(f"check {table} on {mission.name}: violations"), title_justify="left"
+            )
+            for heading in ("kind", "time [s]", "leg/joint", "value", "limit", "message"):
+                listing.add_column(escape(heading), justify="left")
+            for v in result.violations[:shown]:
+                span = f"{v.time:.2f}" if v.samples == 1 else f"{v.time:.2f}–{v.time_end:.2f}"
+                unit = UNITS.get(v.kind, "")
+                listing.add_row(
+                    v.kind,
+                    span,
+                    escape(v.joint or v.leg or ""),
+                    f"{v.value:.4g} {unit}",
+                    f"{v.limit:.4g} {unit}",
+                    escape(v.message),
+                )
+            out.print(listing)
+            if len(result.violations) > shown:
+                out.print(f"... and {len(result.violations) - shown} more (see --json)")
+        summary = Table(title=escape(f"summary of {traj.n} samples"), title_justify="left")
+        summary.add_column("figure")
+        summary.add_column("value", justify="right")
+        for key, value in result.summary.items():
+            if isinstance(value, dict):
+                value = ", ".join(f"{k} {n}" for k, n in value.items()) or "none"
+            elif isinstance(value, float):
+                value = f"{value:.4g}"
+            summary.add_row(escape(key), escape(str(value)))
+        out.print(summary)
+        if result.ok:
+            err.print(escape(f"{table}: ok, {traj.n} samples pass every check"))
+    if not result.ok:
+        kinds = ", ".join(f"{k} {n}" for k, n in result.summary["violations_by_kind"].items())
+        raise Failed(f"check failed: {len(result.violations)} violations ({kinds})")
+
+
 if __name__ == "__main__":  # pragma: no cover
     main()

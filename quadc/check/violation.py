@@ -37,6 +37,20 @@ KINDS: tuple[str, ...] = (
 )
 
 
+#: Unit of a violation's ``value`` and ``limit``, by kind.
+UNITS: dict[str, str] = {
+    "joint_limit": "rad",
+    "joint_speed": "rad/s",
+    "joint_accel": "rad/s²",
+    "stability": "m",
+    "torque": "Nm",
+    "friction": "of the weight",
+    "collision": "m",
+    "slip": "m",
+    "contact": "m",
+}
+
+
 def _json_number(value: float) -> float | None:
     """A float for JSON: non-finite values (a stance without supports) become null."""
     value = float(value)
@@ -165,4 +179,4 @@ def grouped(
     return out
 
 
-__all__ = ["KINDS", "CheckResult", "Violation", "grouped", "runs"]
+__all__ = ["KINDS", "UNITS", "CheckResult", "Violation", "grouped", "runs"]
