@@ -1,0 +1,190 @@
+"""mission → Mission → Terrain → Plan → pieces → Trajectory → check (DESIGN §1).
+
+:func:`compile_mission` is what ``quadc compile`` runs. A mission beyond the robot's reach
+fails early with the segment named (:mod:`quadc.capability`); otherwise the planner's actions
+are carried out by the gaits, the pieces are timed and sampled, and the result is checked with
+the same checker as ``quadc check``. The caller decides what to do with a table that fails.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from quadc import __version__
+from quadc.capability import check_capability
+from quadc.check import CheckReport, run_checks
+from quadc.configurations import Configuration, standard_posture
+from quadc.gaits.builder import GaitBuilder
+from quadc.gaits.climbing import body_pose
+from quadc.gaits.crawling import crawl_to
+from quadc.gaits.motion import Stance
+from quadc.gaits.transitions import (
+    from_sprawling,
+    resting_pose,
+    switch_configuration,
+    to_sprawling,
+)
+from quadc.gaits.walking import walk_to
+from quadc.mission import Mission, load_mission
+from quadc.planner import Plan, make_plan, switch_for, walk_params
+from quadc.robot import LEGS, Robot, pitch_quat
+from quadc.terrain import Terrain
+from quadc.timing import Samples, sample, time_piece
+from quadc.trajectory import TableMeta, Trajectory
+
+
+@dataclass(frozen=True)
+class Compiled:
+    """A compiled mission.
+
+    Attributes:
+        mission, terrain, robot, plan: the inputs and the plan.
+        samples: the sampled motion, with its pieces and the joint-speed bound.
+        trajectory: the table.
+        report: the checker's verdict on it.
+        events: (body x, what) of the plan's switches, in order.
+    """
+
+    mission: Mission
+    terrain: Terrain
+    robot: Robot
+    plan: Plan
+    samples: Samples
+    trajectory: Trajectory
+    report: CheckReport
+    events: tuple[tuple[float, str], ...]
+
+    @property
+    def duration(self) -> float:
+        return float(self.trajectory.time[-1])
+
+    @property
+    def speed_bound_ratio(self) -> float:
+        """Duration over the pure joint-speed bound of the same sampled path [-]."""
+        return self.duration / self.samples.bound if self.samples.bound > 0 else 1.0
+
+
+def initial_stance(robot: Robot, terrain: Terrain, mission: Mission) -> Stance:
+    """The robot at its start: the standard posture of the start configuration on the terrain."""
+    config = mission.start.configuration
+    x = mission.start.x
+    posture = standard_posture(robot, config)
+    contacts = np.ones(4, dtype=bool)
+    b = GaitBuilder(
+        robot,
+        terrain,
+        Stance(
+            np.array([x, 0.0, posture.base_height]),
+            0.0,
+            posture.feet_in_base,
+            posture.knees,
+            contacts,
+            posture.body_contact,
+            config.value,
+        ),
+        0.0,
+    )
+    feet = np.array([b.foot_on_ground(leg, x + posture.feet_in_base[leg, 0]) for leg in range(4)])
+    if config is Configuration.SPRAWLING:
+        base_z, pitch = resting_pose(b, x)
+    else:
+        base_z, pitch = body_pose(robot, feet)
+    stance = Stance(
+        np.array([x, 0.0, base_z]),
+        pitch,
+        feet,
+        posture.knees.copy(),
+        contacts,
+        posture.body_contact,
+        config.value,
+    )
+    stance.solve(robot, context=f"the start at x = {x:g} m")
+    return stance
+
+
+def _front_switch_rule(b: GaitBuilder, terrain: Terrain):  # noqa: ANN202
+    """Before a front foot steps onto stairs or a slope, switch the whole robot (§III)."""
+
+    def rule(leg: int, target_x: float, where: str) -> None:
+        if LEGS[leg][1] != "F":
+            return
+        wanted = switch_for(terrain, target_x)
+        if wanted is not None and b.stance.configuration != wanted.value:
+            switch_configuration(b, wanted, where)
+
+    return rule
+
+
+def build_pieces(mission: Mission, terrain: Terrain, robot: Robot, plan: Plan) -> GaitBuilder:
+    """Carry out the plan's actions; the builder holds the pieces."""
+    b = GaitBuilder(
+        robot, terrain, initial_stance(robot, terrain, mission), mission.limits.stability_margin
+    )
+    rule = _front_switch_rule(b, terrain)
+    for action in plan.actions:
+        where = f"x = {b.stance.base[0]:.3f} m"
+        if action.kind == "walk":
+            walk_to(b, action.x, lambda x: walk_params(terrain, x), before_swing=rule)
+        elif action.kind == "switch":
+            assert action.configuration is not None  # the planner sets it for switches
+            switch_configuration(b, action.configuration, where)
+        elif action.kind == "to_sprawling":
+            to_sprawling(b, where)
+        elif action.kind == "crawl":
+            crawl_to(b, action.x)
+        elif action.kind == "from_sprawling":
+            from_sprawling(b, where)
+    return b
+
+
+def compile_mission(
+    mission: Mission | str | Path,
+    *,
+    robot: Robot | None = None,
+    rate_hz: int | None = None,
+) -> Compiled:
+    """Compile a mission into a checked table.
+
+    Raises:
+        MissionError: the mission file is malformed (exit 2).
+        CapabilityError: a segment is beyond the robot's reach (exit 1).
+        GaitError: the gaits cannot carry the robot somewhere (exit 1).
+    """
+    if not isinstance(mission, Mission):
+        mission = load_mission(mission)
+    robot = robot or Robot(mission.robot)
+    terrain = Terrain.from_mission(mission)
+    check_capability(mission, terrain, robot)
+    plan = make_plan(mission, terrain, robot)
+    builder = build_pieces(mission, terrain, robot, plan)
+    accel = mission.limits.joint_accel
+    timed = [time_piece(robot, piece, accel) for piece in builder.pieces]
+    rate = rate_hz or mission.rate_hz
+    samples = sample(robot, timed, rate)
+    meta = TableMeta(
+        mission=mission.name,
+        robot=robot.name,
+        urdf_sha256=robot.urdf_sha256,
+        rate_hz=rate,
+        quadc_version=__version__,
+    )
+    trajectory = Trajectory.from_samples(
+        meta,
+        base_position=samples.base,
+        base_quat=pitch_quat(samples.pitch),
+        joints=samples.joints,
+        contacts=samples.contacts,
+        body_contact=samples.body_contact,
+        configuration=samples.configuration.astype(str),
+        gait=samples.gait.astype(str),
+    )
+    report = run_checks(trajectory, terrain, robot, mission.limits)
+    return Compiled(
+        mission, terrain, robot, plan, samples, trajectory, report, tuple(builder.events)
+    )
+
+
+__all__ = ["Compiled", "build_pieces", "compile_mission", "initial_stance"]

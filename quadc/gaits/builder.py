@@ -1,0 +1,291 @@
+"""The machinery every gait shares: a stance, pieces appended to it, and static balance.
+
+A :class:`GaitBuilder` holds the robot's current :class:`~quadc.gaits.motion.Stance` and the
+list of pieces so far. Gaits call its verbs — :meth:`shift_for_swing`, :meth:`swing`,
+:meth:`move_body`, :meth:`move_joints` — which append pieces and advance the stance.
+
+Static balance is planned, not hoped for: before a foot leaves the ground the body is moved so
+that the centre of mass — computed from the model with every leg where it will be along the
+coming motion, not "under the body centre" as the paper assumes — keeps the planning margin
+over the support triangle of the three other feet at every point of that motion.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from quadc.exceptions import InfeasibleError, JointLimitError, UnreachableError
+from quadc.gaits.balance import inset_point
+from quadc.gaits.motion import BodyMove, FeetMove, JointMove, Piece, Stance
+from quadc.geometry import convex_hull, polygon_margin
+from quadc.ik import solve_legs
+from quadc.robot import LEGS, Robot, pitch_quat, quat_to_matrix
+from quadc.terrain import Terrain
+
+#: Margin the planner keeps over the check threshold (stability) [m]: the quasi-static time
+#: law still accelerates the body a little, and the swing leg's own motion shifts the CoM.
+PLAN_MARGIN_EXTRA = 0.015
+#: Least clearance of a swinging foot sphere over the terrain's top [m].
+SWING_CLEARANCE = 0.05
+#: Samples of a piece at which balance and clearance are evaluated.
+_PROBE = np.linspace(0.0, 1.0, 17)
+
+
+class GaitError(InfeasibleError):
+    """The gait cannot go on: it names where (x) and why."""
+
+    def __init__(self, where: str, problem: str) -> None:
+        self.where = where
+        self.problem = problem
+        super().__init__(f"{where}: {problem}")
+
+
+@dataclass(frozen=True)
+class Balance:
+    """Result of a balance evaluation of a motion: the smallest margin and where."""
+
+    margin: float
+    sigma: float
+
+
+class GaitBuilder:
+    """The current stance and the pieces so far.
+
+    Args:
+        robot: the robot.
+        terrain: the course.
+        stance: where the robot starts.
+        margin: the check's stability margin [m]; the planner keeps PLAN_MARGIN_EXTRA more.
+    """
+
+    def __init__(self, robot: Robot, terrain: Terrain, stance: Stance, margin: float) -> None:
+        self.robot = robot
+        self.terrain = terrain
+        self.stance = stance
+        self.pieces: list[Piece] = []
+        self.margin = margin + PLAN_MARGIN_EXTRA
+        self.events: list[tuple[float, str]] = []  # (body x, what) for the plan summary
+
+    # -- geometry -------------------------------------------------------------------------
+    def hip_x(self, leg: int, base_x: float | None = None) -> float:
+        """World x of a leg's HAA joint for a level body at ``base_x`` [m]."""
+        x = self.stance.base[0] if base_x is None else base_x
+        return float(x + self.robot.legs[LEGS[leg]].hip_in_base[0])
+
+    def foot_y(self, leg: int) -> float:
+        """Standard lateral position of a foot centre [m]."""
+        geo = self.robot.legs[LEGS[leg]]
+        return float(geo.hip_in_base[1] + geo.lateral)
+
+    def foot_on_ground(self, leg: int, x: float) -> np.ndarray:
+        """Foot centre standing on the support surface at x (3,) [m].
+
+        On a slope the sphere touches the surface one radius along its normal, so its centre is
+        r / cos(angle) above the surface at its own x.
+        """
+        z = float(self.terrain.height(np.array([x]))[0])
+        angle = float(self.terrain.slope_angle(np.array([x]))[0])
+        return np.array([x, self.foot_y(leg), z + self.robot.foot_radius / np.cos(angle)])
+
+    # -- pieces -----------------------------------------------------------------------------
+    def add(self, piece: Piece) -> Piece:
+        self.pieces.append(piece)
+        self.stance = piece.end
+        return piece
+
+    def com_along(self, piece: Piece, sigma: np.ndarray = _PROBE) -> np.ndarray:
+        """CoM (M, 3) of the robot along a piece."""
+        points = piece.evaluate(self.robot, sigma)
+        quat = pitch_quat(points.pitch)
+        kin = self.robot.kinematics(points.base, quat, points.joints)
+        return self.robot.com(kin)
+
+    def balance_of(self, piece: Piece, support: np.ndarray) -> Balance:
+        """Smallest margin of the CoM over the support polygon of ``support`` feet (4,)."""
+        com = self.com_along(piece)
+        hull = convex_hull(piece.start.feet[support, :2])
+        margins = [polygon_margin(hull, c[:2]) for c in com]
+        k = int(np.argmin(margins))
+        return Balance(float(margins[k]), float(_PROBE[k]))
+
+    def clearance_of(self, piece: FeetMove, clearance: float) -> float:
+        """How far a swing falls short of its clearance (<= 0: it clears) [m].
+
+        The moving foot spheres must never dip into the terrain's top (under their whole
+        footprint), and must clear it by ``clearance`` once they are more than a foot radius
+        (plus 2 cm) away, horizontally, from where they lifted off and where they land.
+        """
+        sigma = np.linspace(0.0, 1.0, 61)
+        feet = piece.foot_paths(sigma)
+        r = self.robot.foot_radius
+        worst = -np.inf
+        for leg in np.flatnonzero(piece.moving):
+            path = feet[:, leg]
+            xs = path[:, 0][:, None] + np.linspace(-r, r, 5)[None, :]
+            top = self.terrain.top(xs.ravel()).reshape(xs.shape).max(axis=1)
+            gap = path[:, 2] - r - top
+            away = np.minimum(np.abs(path[:, 0] - path[0, 0]), np.abs(path[:, 0] - path[-1, 0]))
+            need = np.where(away > r + 0.02, clearance, -1e-9)
+            worst = max(worst, float((need - gap).max()))
+        return worst
+
+    def solvable(self, stance: Stance) -> bool:
+        try:
+            stance.solve(self.robot)
+        except (UnreachableError, JointLimitError):
+            return False
+        return True
+
+    # -- verbs ------------------------------------------------------------------------------
+    def move_body(
+        self,
+        base: np.ndarray,
+        pitch: float,
+        *,
+        gait: str,
+        configuration: str | None = None,
+        body_contact: bool | None = None,
+    ) -> Piece:
+        """Move the body in a straight line with the loaded feet planted."""
+        if (
+            np.abs(np.asarray(base) - self.stance.base).max() < 1e-12
+            and abs(pitch - self.stance.pitch) < 1e-12
+            and (body_contact is None or body_contact == self.stance.body_contact)
+        ):
+            return self.pieces[-1] if self.pieces else BodyMove(self.stance, base, pitch, gait=gait)
+        piece = BodyMove(
+            self.stance,
+            base,
+            pitch,
+            gait=gait,
+            configuration=configuration,
+            body_contact=body_contact,
+        )
+        return self.add(piece)
+
+    def shift_for(
+        self,
+        lifted: list[int],
+        motion: Callable[[Stance], list[Piece]],
+        *,
+        base_z: float,
+        pitch: float,
+        desired_x: float,
+        gait: str,
+        where: str,
+    ) -> None:
+        """Shift the body so the CoM stays inside the other feet's support along ``motion``.
+
+        Args:
+            lifted: the legs that will leave the ground.
+            motion: builds the pieces that follow the shift from the shifted stance (so their
+                CoM can be evaluated before anything is committed).
+            base_z: base height for the shift [m].
+            pitch: body pitch for the shift [rad].
+            desired_x: where the body would like its CoM in x (progress) [m].
+            gait: gait label of the shift.
+            where: for error messages.
+        """
+        support = np.ones(4, dtype=bool)
+        support[lifted] = False
+        feet_xy = self.stance.feet[support, :2]
+        want = self.margin
+        target = np.array([desired_x, 0.0])
+        for _ in range(8):
+            com_xy = inset_point(feet_xy, target, want)
+            base = self._base_for_com(com_xy, base_z, pitch)
+            trial = Stance(
+                base,
+                pitch,
+                self.stance.feet,
+                self.stance.knees,
+                self.stance.contacts,
+                self.stance.body_contact,
+                self.stance.configuration,
+                gait,
+            )
+            if not self.solvable(trial):
+                raise GaitError(
+                    where,
+                    "the body cannot shift over the support feet: a stance leg is out of reach",
+                )
+            shift = BodyMove(self.stance, base, pitch, gait=gait)
+            pieces = motion(shift.end)
+            worst = min(
+                (self.balance_of(p, support).margin for p in pieces),
+                default=np.inf,
+            )
+            if worst >= self.margin - 1e-9:
+                self.add(shift)
+                for p in pieces:
+                    self.add(p)
+                return
+            want += self.margin - worst + 0.002
+        raise GaitError(
+            where,
+            f"no body position keeps a {self.margin:.3f} m margin while "
+            f"{', '.join(LEGS[k] for k in lifted)} is lifted",
+        )
+
+    def _base_for_com(self, com_xy: np.ndarray, base_z: float, pitch: float) -> np.ndarray:
+        """Base position (3,) whose CoM projects onto ``com_xy`` with the feet planted."""
+        base = np.array([self.stance.base[0], self.stance.base[1], base_z])
+        quat = pitch_quat(np.array([pitch]))[0]
+        rot = quat_to_matrix(quat[None])[0]
+        for _ in range(30):
+            feet_in_base = (self.stance.feet - base) @ rot
+            joints = solve_legs(self.robot, feet_in_base, self.stance.knees)[0]
+            kin = self.robot.kinematics(base[None], quat[None], joints[None])
+            error = com_xy - self.robot.com(kin)[0, :2]
+            base[:2] += error
+            if np.abs(error).max() < 1e-9:
+                break
+        return base
+
+    def swing_piece(
+        self,
+        stance: Stance,
+        leg: int,
+        target: np.ndarray,
+        *,
+        gait: str,
+        clearance: float = SWING_CLEARANCE,
+        where: str = "",
+    ) -> FeetMove:
+        """A swing of one foot to ``target`` that clears the terrain by ``clearance``."""
+        start = stance.feet[leg]
+        top_start = max(float(start[2]), float(target[2]))
+        lift = clearance + 0.02 + max(0.0, top_start - float(start[2]))
+        land = clearance + 0.02 + max(0.0, top_start - float(target[2]))
+        for _ in range(12):
+            piece = FeetMove(stance, {leg: (target, lift, land)}, gait=gait)
+            if self.clearance_of(piece, clearance) <= 0.0:
+                return piece
+            lift += 0.03
+            land += 0.03
+        raise GaitError(
+            where, f"{LEGS[leg]} cannot swing clear of the terrain to x = {target[0]:.3f} m"
+        )
+
+    def move_joints(
+        self, joints: np.ndarray, knees: np.ndarray, *, gait: str, configuration: str
+    ) -> Piece:
+        """A joint-space move of the legs whose joints differ (body and other feet stay)."""
+        start_joints = self.stance.solve(self.robot)
+        kin = self.robot.kinematics(self.stance.base[None], self.stance.quat[None], joints[None])
+        piece = JointMove(
+            self.stance,
+            joints,
+            kin.feet()[0],
+            knees,
+            gait=gait,
+            configuration=configuration,
+            start_joints=start_joints,
+        )
+        return self.add(piece)
+
+
+__all__ = ["PLAN_MARGIN_EXTRA", "SWING_CLEARANCE", "Balance", "GaitBuilder", "GaitError"]

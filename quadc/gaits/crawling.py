@@ -1,0 +1,100 @@
+"""The crawling gait (paper §IV-C, Fig. 13), in the sprawling configuration.
+
+One cycle has the paper's four phases, all feet moving together:
+
+1. the feet push down and lift the body off its wheels;
+2. the body moves forward by the walking distance ``d`` on the four feet;
+3. the feet lay the body back on its wheels;
+4. the feet move forward by ``d`` through the air, while the body rests.
+
+The support alternates between the rectangle of the four feet and the rectangle of the four
+wheels, both wide. The stones are unknown to the planner (DESIGN §3), so it plans for the
+worst: the body is lifted to clear the case floor plus the largest stone, and the feet aim at
+the case floor — they reach below the nominal surface rather than above it, so a foot that
+meets a stone early simply stops on it (position control), and the gait does not depend on
+where the stones lie.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from quadc.gaits.builder import GaitBuilder, GaitError
+from quadc.gaits.climbing import choose_foothold, foothold_intervals
+from quadc.gaits.motion import FeetMove
+from quadc.configurations import SPRAWL_REACH_FRACTION
+from quadc.gaits.transitions import resting_pose
+from quadc.robot import LEGS
+
+#: Walking distance d of one crawling cycle [m].
+CRAWL_STRIDE = 0.15
+#: Clearance of the lifted body and wheels over the worst-case terrain top [m].
+BODY_CLEARANCE = 0.025
+#: Clearance of the feet in phase 4 over the worst-case top [m].
+FEET_CLEARANCE = 0.04
+
+
+def _lift_height(b: GaitBuilder, x0: float, x1: float) -> float:
+    """Lowest base height that carries the body and wheels clear from x0 to x1 [m]."""
+    robot = b.robot
+    half = robot.body_size[0] / 2
+    xs = np.linspace(x0 - half, x1 + half, 200)
+    need = float(b.terrain.top(xs).max()) + robot.body_size[2] / 2 + BODY_CLEARANCE
+    r = robot.wheel_radius
+    for wheel in robot.wheel_in_base:
+        xs = np.linspace(x0 + wheel[0] - r, x1 + wheel[0] + r, 100)
+        drop = -wheel[2] + r
+        need = max(need, float(b.terrain.top(xs).max()) + drop + BODY_CLEARANCE)
+    return need
+
+
+def _wheels_clear_of_edges(b: GaitBuilder, x: float) -> bool:
+    """No wheel rests across an edge when the body's centre is at x."""
+    r = b.robot.wheel_radius + 0.01
+    for wheel in b.robot.wheel_in_base:
+        wx = x + wheel[0]
+        if any(wx - r < e.x < wx + r for e in b.terrain.edges):
+            return False
+    return True
+
+
+def crawl_to(b: GaitBuilder, goal_x: float, stride: float = CRAWL_STRIDE) -> None:
+    """Crawl until the body centre rests at ``goal_x`` (it starts resting, feet planted)."""
+    intervals = foothold_intervals(b.terrain, b.robot)
+    for _cycle in range(1000):
+        x = float(b.stance.base[0])
+        if x >= goal_x - 1e-9:
+            return
+        d = min(stride, goal_x - x)
+        # Shorten the step until the wheels will not rest across an edge.
+        while not _wheels_clear_of_edges(b, x + d) and d > 0.03:
+            d -= 0.01
+        x_new = x + d
+        where = f"x = {x:.3f} m (crawling)"
+        z_lift = max(_lift_height(b, x, x_new), float(b.stance.base[2]) + 0.02)
+        rest_z, rest_pitch = resting_pose(b, x_new)
+        b.move_body(np.array([x, 0.0, z_lift]), 0.0, gait="crawling", body_contact=False)
+        b.move_body(np.array([x_new, 0.0, z_lift]), 0.0, gait="crawling", body_contact=False)
+        b.move_body(np.array([x_new, 0.0, rest_z]), rest_pitch, gait="crawling", body_contact=True)
+        moves = {}
+        for leg in range(4):
+            geo = b.robot.legs[LEGS[leg]]
+            reach = SPRAWL_REACH_FRACTION * (geo.thigh + geo.shank)
+            want = b.hip_x(leg, x_new) + geo.end * reach
+            current = float(b.stance.feet[leg, 0])
+            fx = choose_foothold(intervals, current, want, 0.4)
+            if fx is None:
+                raise GaitError(where, f"{LEGS[leg]} has no safe foothold ahead")
+            target = b.foot_on_ground(leg, fx)
+            top = max(float(b.stance.feet[leg, 2]), float(target[2]))
+            span = np.linspace(min(current, fx) - 0.03, max(current, fx) + 0.03, 50)
+            worst = float(b.terrain.top(span).max()) + b.robot.foot_radius
+            lift = max(top, worst) - float(b.stance.feet[leg, 2]) + FEET_CLEARANCE + 0.02
+            land = max(top, worst) - float(target[2]) + FEET_CLEARANCE + 0.02
+            moves[leg] = (target, lift, land)
+        piece = FeetMove(b.stance, moves, gait="crawling")
+        b.add(piece)
+    raise GaitError(f"x = {b.stance.base[0]:.3f} m", "the crawl makes no progress")
+
+
+__all__ = ["BODY_CLEARANCE", "CRAWL_STRIDE", "FEET_CLEARANCE", "crawl_to"]

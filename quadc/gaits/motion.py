@@ -1,0 +1,308 @@
+"""Motion pieces: the geometric paths the gaits are made of.
+
+A gait is a sequence of :class:`Piece` objects, each a path from one :class:`Stance` to the
+next, parametrised by σ ∈ [0, 1] and evaluated *exactly* at any σ (inverse kinematics at every
+point, never interpolation of joint angles over a stance), so that a planted foot does not
+drift by a micrometre however the path is timed. Three kinds:
+
+* :class:`BodyMove` — the loaded feet stay where they are; the body moves in a straight line
+  in position and pitch (body shifts, Rules 1 and 2, lowering onto the wheels).
+* :class:`FeetMove` — the body stays; some feet travel along lift–carry–lower curves that
+  clear the terrain (leg swings, the crawling gait's feet).
+* :class:`JointMove` — some legs' joints move linearly in joint space while the body and the
+  other feet stay (the knee flip of Eq. (1), which no Cartesian path can describe).
+
+Pieces are timed later (:mod:`quadc.timing`) rest to rest.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from quadc.ik import solve_legs
+from quadc.robot import LEGS, Robot, pitch_quat, quat_to_matrix
+
+
+@dataclass(frozen=True)
+class Stance:
+    """Where the robot is between two pieces (at rest).
+
+    Attributes:
+        base: base position in the world (3,) [m].
+        pitch: rotation of the base about +y [rad]; positive lowers the nose (REP-103), so a
+            body climbing a slope has a negative pitch.
+        feet: foot centres in the world (4, 3), LEGS order [m].
+        knees: knee directions (4,), +1 forward / -1 backward.
+        contacts: loaded feet (4,).
+        body_contact: the body rests on its wheels.
+        configuration: configuration label (one of the five, or ``switching``).
+        gait: gait label of the motion that led here.
+        joints: the 12 joint angles [rad], when known exactly (after a joint-space move).
+    """
+
+    base: np.ndarray
+    pitch: float
+    feet: np.ndarray
+    knees: np.ndarray
+    contacts: np.ndarray
+    body_contact: bool
+    configuration: str
+    gait: str = "stand"
+    joints: np.ndarray | None = field(default=None, compare=False)
+
+    def with_(self, **changes: object) -> Stance:
+        """A copy with fields replaced (joints are recomputed unless given)."""
+        if "joints" not in changes:
+            changes["joints"] = None
+        return replace(self, **changes)  # type: ignore[arg-type]
+
+    @property
+    def quat(self) -> np.ndarray:
+        return pitch_quat(np.array([self.pitch]))[0]
+
+    def feet_in_base(self) -> np.ndarray:
+        rot = quat_to_matrix(self.quat[None])[0]
+        return (self.feet - self.base) @ rot
+
+    def solve(self, robot: Robot, context: str = "") -> np.ndarray:
+        """The joint angles of this stance (12,)."""
+        if self.joints is not None:
+            return self.joints
+        return solve_legs(robot, self.feet_in_base(), self.knees, context=context)[0]
+
+
+@dataclass(frozen=True)
+class PathPoints:
+    """A piece evaluated at M values of σ.
+
+    Attributes:
+        base: (M, 3) [m]; pitch: (M,) [rad]; joints: (M, 12) [rad];
+        contacts: (M, 4) loaded feet; body_contact: (M,).
+    """
+
+    base: np.ndarray
+    pitch: np.ndarray
+    joints: np.ndarray
+    contacts: np.ndarray
+    body_contact: np.ndarray
+
+
+class Piece:
+    """A path from ``start`` to ``end`` (both at rest), evaluated exactly at any σ."""
+
+    start: Stance
+    end: Stance
+    gait: str
+    configuration: str
+
+    def evaluate(self, robot: Robot, sigma: np.ndarray) -> PathPoints:  # pragma: no cover
+        raise NotImplementedError
+
+    def _flags(self, sigma: np.ndarray, moving: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Contacts: a moving foot is loaded only at the ends where it touches (σ = 0, 1)."""
+        m = sigma.shape[0]
+        contacts = np.tile(self.start.contacts & ~moving, (m, 1))
+        at_start = sigma <= 0.0
+        at_end = sigma >= 1.0
+        contacts[at_start] |= self.start.contacts & moving
+        contacts[at_end] |= self.end.contacts & moving
+        body = np.full(m, self.start.body_contact and self.end.body_contact)
+        body[at_start] = self.start.body_contact
+        body[at_end] = self.end.body_contact
+        return contacts, body
+
+
+def _smooth(sigma: np.ndarray) -> np.ndarray:
+    """σ itself: pieces are straight in their own coordinates and timed rest to rest later."""
+    return np.asarray(sigma, dtype=float)
+
+
+class BodyMove(Piece):
+    """The body moves in a straight line (position and pitch); the feet stay.
+
+    Args:
+        start: the stance before.
+        base: the base position after [m].
+        pitch: the pitch after [rad].
+        gait: gait label.
+        configuration: configuration label while moving.
+        body_contact: whether the body rests on its wheels at the end (the start's value is
+            kept at σ = 0; in between the body is off its wheels unless both ends rest).
+    """
+
+    def __init__(
+        self,
+        start: Stance,
+        base: np.ndarray,
+        pitch: float,
+        *,
+        gait: str,
+        configuration: str | None = None,
+        body_contact: bool | None = None,
+    ) -> None:
+        self.start = start
+        self.gait = gait
+        self.configuration = configuration or start.configuration
+        self.end = start.with_(
+            base=np.asarray(base, dtype=float),
+            pitch=float(pitch),
+            gait=gait,
+            body_contact=start.body_contact if body_contact is None else body_contact,
+        )
+
+    def evaluate(self, robot: Robot, sigma: np.ndarray) -> PathPoints:
+        s = _smooth(sigma)
+        base = self.start.base + np.outer(s, self.end.base - self.start.base)
+        pitch = self.start.pitch + s * (self.end.pitch - self.start.pitch)
+        rot = quat_to_matrix(pitch_quat(pitch))
+        feet_in_base = np.einsum("mji,mkj->mki", rot, self.start.feet[None] - base[:, None, :])
+        joints = solve_legs(robot, feet_in_base, self.start.knees, context=self.gait)
+        contacts, body = self._flags(sigma, np.zeros(4, dtype=bool))
+        return PathPoints(base, pitch, joints, contacts, body)
+
+
+def bezier_swing(
+    start: np.ndarray, end: np.ndarray, lift: float, land: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Control points of a cubic Bézier foot path that leaves and lands vertically.
+
+    Args:
+        start: foot centre at lift-off (3,) [m].
+        end: foot centre at touch-down (3,) [m].
+        lift: height of the first control point above ``start`` [m].
+        land: height of the second control point above ``end`` [m].
+    """
+    up = np.array([0.0, 0.0, 1.0])
+    return start, start + lift * up, end + land * up, end
+
+
+def bezier(points: tuple[np.ndarray, ...], s: np.ndarray) -> np.ndarray:
+    """Points (M, 3) of a cubic Bézier curve at parameters s (M,)."""
+    p0, p1, p2, p3 = points
+    s = s[:, None]
+    return (1 - s) ** 3 * p0 + 3 * (1 - s) ** 2 * s * p1 + 3 * (1 - s) * s**2 * p2 + s**3 * p3
+
+
+class FeetMove(Piece):
+    """Some feet move along vertical-ended Bézier curves; the body and other feet stay.
+
+    Args:
+        start: the stance before.
+        moves: leg index → (target foot centre (3,), lift [m], land [m]).
+        gait: gait label.
+        configuration: configuration label while moving.
+        contacts: loaded feet at the end (default: the moving feet land loaded).
+        knees: knee directions for the whole move (default: the start's).
+    """
+
+    def __init__(
+        self,
+        start: Stance,
+        moves: dict[int, tuple[np.ndarray, float, float]],
+        *,
+        gait: str,
+        configuration: str | None = None,
+        contacts: np.ndarray | None = None,
+        knees: np.ndarray | None = None,
+    ) -> None:
+        self.start = start
+        self.gait = gait
+        self.configuration = configuration or start.configuration
+        self.moving = np.zeros(4, dtype=bool)
+        self.curves: dict[int, tuple[np.ndarray, ...]] = {}
+        feet = start.feet.copy()
+        for leg, (target, lift, land) in moves.items():
+            self.moving[leg] = True
+            self.curves[leg] = bezier_swing(start.feet[leg], np.asarray(target), lift, land)
+            feet[leg] = target
+        end_contacts = start.contacts | self.moving if contacts is None else np.asarray(contacts)
+        self.knees = start.knees if knees is None else np.asarray(knees)
+        self.end = start.with_(feet=feet, contacts=end_contacts, gait=gait, knees=self.knees)
+
+    def foot_paths(self, sigma: np.ndarray) -> np.ndarray:
+        """Foot centres in the world (M, 4, 3) along the move."""
+        s = _smooth(sigma)
+        feet = np.tile(self.start.feet, (s.shape[0], 1, 1))
+        for leg, curve in self.curves.items():
+            feet[:, leg] = bezier(curve, s)
+        return feet
+
+    def evaluate(self, robot: Robot, sigma: np.ndarray) -> PathPoints:
+        m = sigma.shape[0]
+        feet = self.foot_paths(sigma)
+        rot = quat_to_matrix(self.start.quat[None])[0]
+        feet_in_base = (feet - self.start.base) @ rot
+        joints = solve_legs(robot, feet_in_base, self.knees, context=self.gait)
+        contacts, body = self._flags(sigma, self.moving)
+        base = np.tile(self.start.base, (m, 1))
+        return PathPoints(base, np.full(m, self.start.pitch), joints, contacts, body)
+
+
+class JointMove(Piece):
+    """Some legs move linearly in joint space; the body and the other legs stay.
+
+    Args:
+        start: the stance before (its joints are solved if not known).
+        joints: the joint angles at the end (12,) [rad].
+        end_feet: foot centres at the end (4, 3) [m] (the gait knows them from FK).
+        knees: knee directions at the end.
+        gait, configuration: labels.
+        start_joints: the start's joint angles, when the caller has them.
+    """
+
+    def __init__(
+        self,
+        start: Stance,
+        joints: np.ndarray,
+        end_feet: np.ndarray,
+        knees: np.ndarray,
+        *,
+        gait: str,
+        configuration: str | None = None,
+        start_joints: np.ndarray,
+        contacts: np.ndarray | None = None,
+    ) -> None:
+        self.start = start
+        self.q0 = np.asarray(start_joints, dtype=float)
+        self.q1 = np.asarray(joints, dtype=float)
+        self.gait = gait
+        self.configuration = configuration or start.configuration
+        moved = np.abs(self.q1 - self.q0).reshape(4, 3).max(axis=1) > 0
+        self.moving = moved
+        self.end = start.with_(
+            feet=np.asarray(end_feet, dtype=float),
+            knees=np.asarray(knees),
+            gait=gait,
+            joints=self.q1,
+            contacts=start.contacts if contacts is None else np.asarray(contacts),
+        )
+
+    def evaluate(self, robot: Robot, sigma: np.ndarray) -> PathPoints:
+        s = _smooth(sigma)
+        m = s.shape[0]
+        joints = self.q0 + np.outer(s, self.q1 - self.q0)
+        contacts, body = self._flags(sigma, self.moving)
+        base = np.tile(self.start.base, (m, 1))
+        return PathPoints(base, np.full(m, self.start.pitch), joints, contacts, body)
+
+
+def feet_world(robot: Robot, stance: Stance, joints: np.ndarray) -> np.ndarray:
+    """Foot centres in the world (4, 3) of a stance's body pose with the given joints."""
+    kin = robot.kinematics(stance.base[None], stance.quat[None], joints[None])
+    return kin.feet()[0]
+
+
+__all__ = [
+    "LEGS",
+    "BodyMove",
+    "FeetMove",
+    "JointMove",
+    "PathPoints",
+    "Piece",
+    "Stance",
+    "bezier",
+    "bezier_swing",
+    "feet_world",
+]

@@ -1,0 +1,284 @@
+"""Configuration switches (paper §III, Figs. 7–9).
+
+* Within the mammal configurations (Fig. 8): one leg at a time, while the other three hold the
+  body statically stable, the leg lifts its foot, swings it out along a ray that is clear of
+  the terrain, inverts its knee by Eq. (1) — θ2' = θ2 + θ3, θ3' = −θ3, which keeps the foot
+  where it is because thigh and shank are equal ("the rhombus") — and puts the foot back on
+  its foothold. Linear in joint space the flip passes through the *straight* leg, never
+  through the KFE dead zone around the full fold (robot/README.md); straight, the leg is 0.6 m
+  long, which is why the flip happens with the leg pointing forward-up (front legs) or
+  backward-up (hind legs) rather than down at the ground.
+* Mammal → sprawling, only from outward_standing (Fig. 7): the paper slides the feet out while
+  lowering the body (Fig. 9) and calls the sliding harmful; quadc steps each foot out under
+  static balance instead (the alternative the paper names) — a loaded foot never slides — and
+  then lowers the body onto its wheels with the feet planted, knees rising above the body.
+* Sprawling → mammal: "without horizontal sliding": the legs stretch to lift the body into a
+  non-standard outward_standing, then each foot steps back under its hip.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from quadc.configurations import (
+    SPRAWL_REACH_FRACTION,
+    Configuration,
+    mammal_configuration,
+    resting_height,
+    stance_height,
+)
+from quadc.gaits.builder import GaitBuilder, GaitError
+from quadc.gaits.motion import FeetMove, JointMove, Piece, Stance
+from quadc.ik import Knee, knee_flip, leg_ik
+from quadc.robot import LEGS, quat_to_matrix
+
+#: The order legs move in static gaits and switches: each hind leg before the front leg of
+#: its side, which keeps the support triangles large (the "lateral sequence" crawl).
+LEG_ORDER = (2, 0, 3, 1)  # LH, LF, RH, RF
+#: Foot lift before a flip [m].
+FLIP_LIFT = 0.06
+#: Hip-foot span at which the knee is flipped [m] (5/6 of the 0.6 m leg).
+FLIP_SPAN_FRACTION = 5 / 6
+#: Candidate flip directions, degrees from straight down, tried in order [deg].
+FLIP_ANGLES_DEG = (80.0, 95.0, 110.0, 125.0)
+#: Clearance of the straight leg over the terrain during a flip [m].
+FLIP_CLEARANCE = 0.06
+
+
+def configuration_of(knees: np.ndarray) -> str:
+    """The mammal configuration label of four knee directions."""
+    return mammal_configuration(Knee(int(knees[0])), Knee(int(knees[2]))).value
+
+
+def _flip_joints(b: GaitBuilder, stance: Stance, leg: int, angle: float, knee: int) -> np.ndarray:
+    """Leg joints (3,) with the HAA kept, the hip–foot line ``angle`` from down, given knee."""
+    geo = b.robot.legs[LEGS[leg]]
+    q = stance.solve(b.robot)[3 * leg : 3 * leg + 3]
+    span = FLIP_SPAN_FRACTION * (geo.thigh + geo.shank)
+    kfe = knee * math.acos((span**2 - geo.thigh**2 - geo.shank**2) / (2 * geo.thigh * geo.shank))
+    gamma = math.atan2(geo.shank * math.sin(kfe), geo.thigh + geo.shank * math.cos(kfe))
+    return np.array([q[0], angle - gamma, kfe])
+
+
+def _ray_clear(b: GaitBuilder, stance: Stance, leg: int, angle: float) -> bool:
+    """Is the straight leg along ``angle`` clear of the terrain and within the HFE range?"""
+    geo = b.robot.legs[LEGS[leg]]
+    if abs(angle) > geo.upper[1]:
+        return False
+    q = stance.solve(b.robot).copy()
+    q[3 * leg : 3 * leg + 3] = [q[3 * leg], angle, 0.0]
+    kin = b.robot.kinematics(stance.base[None], stance.quat[None], q[None])
+    hip = kin.positions[f"{LEGS[leg]}_THIGH"][0]
+    tip = kin.positions[f"{LEGS[leg]}_FOOT"][0]
+    s = np.linspace(0.0, 1.0, 25)[:, None]
+    points = hip + s * (tip - hip)
+    reach = b.robot.foot_radius + FLIP_CLEARANCE
+    top = b.terrain.top(points[:, 0])
+    return bool((points[:, 2] - reach > top).all())
+
+
+def flip_pieces(b: GaitBuilder, stance: Stance, leg: int, where: str) -> list[Piece]:
+    """Pieces that invert one leg's knee in place, starting from ``stance``."""
+    geo = b.robot.legs[LEGS[leg]]
+    old = int(stance.knees[leg])
+    new_knees = stance.knees.copy()
+    new_knees[leg] = -old
+    outward = -geo.end  # front legs flip forward (negative HFE), hind legs backward
+    angle = None
+    for deg in FLIP_ANGLES_DEG:
+        trial = outward * math.radians(deg)
+        start_q = _flip_joints(b, stance, leg, trial, old)
+        end_q2, end_q3 = knee_flip(start_q[1], start_q[2])
+        if max(abs(start_q[1]), abs(float(end_q2))) > geo.upper[1] - 1e-9:
+            continue
+        if _ray_clear(b, stance, leg, trial):
+            angle = trial
+            break
+    if angle is None:
+        raise GaitError(
+            where,
+            f"{LEGS[leg]} has no room to flip its knee: the straight leg "
+            "meets the terrain in every direction it could point",
+        )
+    foot = stance.feet[leg]
+    lifted = foot + np.array([0.0, 0.0, FLIP_LIFT])
+    unload = stance.contacts.copy()
+    unload[leg] = False
+    label = {"gait": "transition", "configuration": "switching"}
+    up = FeetMove(stance, {leg: (lifted, FLIP_LIFT / 3, -FLIP_LIFT / 3)}, contacts=unload, **label)
+    pieces: list[Piece] = [up]
+    q_up = up.end.solve(b.robot)
+    q_a = q_up.copy()
+    q_a[3 * leg : 3 * leg + 3] = _flip_joints(b, up.end, leg, angle, old)
+    q_b = q_a.copy()
+    q_b[3 * leg + 1], q_b[3 * leg + 2] = (
+        float(v) for v in knee_flip(q_a[3 * leg + 1], q_a[3 * leg + 2])
+    )
+    rot = quat_to_matrix(stance.quat[None])[0]
+    lifted_in_hip = (lifted - stance.base) @ rot - geo.hip_in_base
+    q_c = q_up.copy()
+    q_c[3 * leg : 3 * leg + 3] = leg_ik(geo, lifted_in_hip, Knee(-old), context=where)[0]
+    current = up.end
+    feet_now = current.feet
+    for target, knees in ((q_a, stance.knees), (q_b, new_knees), (q_c, new_knees)):
+        kin = b.robot.kinematics(current.base[None], current.quat[None], target[None])
+        feet_now = kin.feet()[0]
+        move = JointMove(
+            current, target, feet_now, knees, start_joints=current.solve(b.robot), **label
+        )
+        pieces.append(move)
+        current = move.end
+    current = current.with_(
+        feet=np.where(np.arange(4)[:, None] == leg, lifted, current.feet), joints=q_c
+    )
+    down = FeetMove(
+        current,
+        {leg: (foot, -FLIP_LIFT / 3, FLIP_LIFT / 3)},
+        knees=new_knees,
+        contacts=stance.contacts,
+        **label,
+    )
+    pieces.append(down)
+    return pieces
+
+
+def switch_configuration(b: GaitBuilder, target: Configuration, where: str) -> None:
+    """Switch within the mammal configurations, one leg at a time (Fig. 8)."""
+    wanted = np.array([int(k) for k in target.knees])
+    if np.array_equal(b.stance.knees, wanted):
+        return
+    b.events.append((float(b.stance.base[0]), f"switch to {target.value}"))
+    for leg in LEG_ORDER:
+        if b.stance.knees[leg] == wanted[leg]:
+            continue
+        base_z, pitch = b.stance.base[2], b.stance.pitch
+        desired = float(b.stance.feet[:, 0].mean())
+        b.shift_for(
+            [leg],
+            lambda s, leg=leg: flip_pieces(b, s, leg, where),
+            base_z=base_z,
+            pitch=pitch,
+            desired_x=desired,
+            gait="transition",
+            where=where,
+        )
+        b.stance = b.stance.with_(configuration=_label(b.stance.knees, target))
+    b.stance = b.stance.with_(configuration=target.value)
+
+
+def _label(knees: np.ndarray, target: Configuration) -> str:
+    done = np.array_equal(knees, [int(k) for k in target.knees])
+    return target.value if done else "switching"
+
+
+def flip_leg(b: GaitBuilder, leg: int, where: str) -> None:
+    """Invert one leg's knee in place (the per-leg rule: bend to the downhill direction)."""
+    b.shift_for(
+        [leg],
+        lambda s: flip_pieces(b, s, leg, where),
+        base_z=b.stance.base[2],
+        pitch=b.stance.pitch,
+        desired_x=float(b.stance.feet[:, 0].mean()),
+        gait="transition",
+        where=where,
+    )
+    b.stance = b.stance.with_(configuration=configuration_of(b.stance.knees))
+
+
+def _step_feet(b: GaitBuilder, targets: np.ndarray, where: str, configuration: str) -> None:
+    """Move each foot to its target, one at a time under static balance (transition steps)."""
+    for leg in LEG_ORDER:
+        target = targets[leg]
+        if np.abs(target - b.stance.feet[leg]).max() < 1e-9:
+            continue
+        b.shift_for(
+            [leg],
+            lambda s, leg=leg, target=target: [
+                _labelled(
+                    b.swing_piece(s, leg, target, gait="transition", where=where), configuration
+                )
+            ],
+            base_z=b.stance.base[2],
+            pitch=b.stance.pitch,
+            desired_x=float(b.stance.base[0]),
+            gait="transition",
+            where=where,
+        )
+
+
+def _labelled(piece: Piece, configuration: str) -> Piece:
+    piece.configuration = configuration
+    return piece
+
+
+def to_sprawling(b: GaitBuilder, where: str) -> None:
+    """outward_standing → sprawling: step the feet out, then lower the body onto the wheels."""
+    if b.stance.configuration != Configuration.OUTWARD.value:
+        raise GaitError(where, "sprawling is reached from outward_standing only (Fig. 7)")
+    b.events.append((float(b.stance.base[0]), "switch to sprawling"))
+    x = float(b.stance.base[0])
+    targets = b.stance.feet.copy()
+    for leg in range(4):
+        geo = b.robot.legs[LEGS[leg]]
+        reach = SPRAWL_REACH_FRACTION * (geo.thigh + geo.shank)
+        targets[leg] = b.foot_on_ground(leg, b.hip_x(leg, x) + geo.end * reach)
+    _step_feet(b, targets, where, "switching")
+    rest_z, rest_pitch = resting_pose(b, x)
+    b.move_body(
+        np.array([x, 0.0, rest_z]),
+        rest_pitch,
+        gait="transition",
+        configuration="switching",
+        body_contact=True,
+    )
+    b.stance = b.stance.with_(configuration=Configuration.SPRAWLING.value)
+
+
+def from_sprawling(b: GaitBuilder, where: str) -> None:
+    """sprawling → outward_standing: stretch the legs (no sliding), then step the feet in."""
+    b.events.append((float(b.stance.base[0]), "switch to outward_standing"))
+    x = float(b.stance.base[0])
+    level = float(b.stance.feet[:, 2].mean())
+    b.move_body(
+        np.array([x, 0.0, level + stance_height(b.robot)]),
+        0.0,
+        gait="transition",
+        configuration="switching",
+        body_contact=False,
+    )
+    b.stance = b.stance.with_(configuration=Configuration.OUTWARD.value)
+    targets = np.array([b.foot_on_ground(leg, b.hip_x(leg, x)) for leg in range(4)])
+    _step_feet(b, targets, where, Configuration.OUTWARD.value)
+    b.stance = b.stance.with_(configuration=Configuration.OUTWARD.value)
+
+
+def resting_pose(b: GaitBuilder, x: float) -> tuple[float, float]:
+    """Base height and pitch of the body resting on its wheels with its centre at x."""
+    wheels = b.robot.wheel_in_base
+    r = b.robot.wheel_radius
+    front = [k for k in range(4) if wheels[k, 0] > 0]
+    hind = [k for k in range(4) if wheels[k, 0] < 0]
+
+    def support(ks: list[int]) -> float:
+        xs = x + wheels[ks[0], 0] + np.linspace(-r, r, 9)
+        return float(b.terrain.height(xs).max())
+
+    hf, hh = support(front), support(hind)
+    span = float(wheels[front[0], 0] - wheels[hind[0], 0])
+    pitch = math.asin((hh - hf) / span)
+    drop = resting_height(b.robot)
+    return (hf + hh) / 2 + drop * math.cos(pitch), pitch
+
+
+__all__ = [
+    "LEG_ORDER",
+    "configuration_of",
+    "flip_leg",
+    "flip_pieces",
+    "from_sprawling",
+    "resting_pose",
+    "switch_configuration",
+    "to_sprawling",
+]

@@ -1,0 +1,180 @@
+"""Terrain → Plan: the paper's rules choose configurations, gaits and gait parameters.
+
+The rules (paper §III, Fig. 6 and §IV, Fig. 10), as applied here:
+
+* Principle 1 — structured terrain (flat, stairs, slope, doorsill, gap, sand) is taken in a
+  mammal configuration; the knee bends "to the downstairs or downhill direction". Before the
+  front feet step onto stairs or a slope going up the robot switches to backward_standing;
+  going down, to forward_standing (Fig. 17: backward up the stairs, forward on the platform
+  for the slope down, no U-turn). Over a doorsill each leg bends its knee backward to step up
+  and forward to step down, which gives the paper's backward → outward → forward (Fig. 15).
+* Principle 2 — irregular terrain (stones) is crawled in the sprawling configuration, reached
+  through outward_standing (Fig. 7) on the level ground before it and left after it.
+* Gaits (Fig. 10): the walking gait on flat ground, sand (with a higher leg swing, §V-B) and
+  gaps (footholds on both sides); the climbing gait — walking with body height and pitch by
+  Rules 1 and 2 — on stairs, slopes and doorsills; crawling on stones.
+
+The plan is a list of actions the gait builders carry out, plus per-segment gait parameters
+for the summary.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from quadc.configurations import Configuration, SPRAWL_REACH_FRACTION
+from quadc.gaits.builder import SWING_CLEARANCE
+from quadc.gaits.crawling import CRAWL_STRIDE
+from quadc.gaits.walking import WalkParams
+from quadc.mission import Doorsill, Gap, Mission, Sand, Segment, Slope, Stairs, Stones
+from quadc.robot import Robot
+from quadc.terrain import Terrain
+
+#: Walking distance d on level ground [m].
+FLAT_STRIDE = 0.25
+#: Walking distance on slopes [m].
+SLOPE_STRIDE = 0.2
+#: Walking distance on sand (shorter steps, higher swing: §V-B) [m].
+SAND_STRIDE = 0.2
+#: Swing clearance on sand [m]: "increased leg-swing height" (§V-B).
+SAND_CLEARANCE = 0.10
+#: Longest single step of a foot; across a gap [m].
+MAX_STEP = 0.32
+GAP_MAX_STEP = 0.42
+#: How far around the body the terrain decides the gait parameters [m].
+LOOK_BEHIND = 0.55
+LOOK_AHEAD = 0.75
+#: Clearance between the sprawled feet and the stones case when switching [m].
+SPRAWL_MARGIN = 0.07
+
+
+@dataclass(frozen=True)
+class Action:
+    """One step of the plan.
+
+    Attributes:
+        kind: ``walk``, ``switch``, ``to_sprawling``, ``crawl`` or ``from_sprawling``.
+        x: where the action ends (walk, crawl) or happens (switches) — the body centre [m].
+        configuration: the target of a ``switch``.
+    """
+
+    kind: str
+    x: float
+    configuration: Configuration | None = None
+
+
+@dataclass(frozen=True)
+class SegmentParams:
+    """Gait parameters chosen for one mission segment (for the summary)."""
+
+    segment: Segment
+    gait: str
+    configuration: str
+    stride: float
+    clearance: float
+
+
+@dataclass
+class Plan:
+    """The actions, and the parameters chosen per segment."""
+
+    actions: list[Action] = field(default_factory=list)
+    segments: list[SegmentParams] = field(default_factory=list)
+
+
+def _sprawl_zones(terrain: Terrain) -> list[tuple[float, float]]:
+    """x spans of stones cases, merged when they touch."""
+    zones: list[tuple[float, float]] = []
+    for placed in terrain.placed:
+        if isinstance(placed.segment, Stones):
+            if zones and abs(zones[-1][1] - placed.x0) < 1e-9:
+                zones[-1] = (zones[-1][0], placed.x1)
+            else:
+                zones.append((placed.x0, placed.x1))
+    return zones
+
+
+def walk_params(terrain: Terrain, x: float) -> WalkParams:
+    """Gait parameters for a walking cycle with the body centre at x."""
+    near = [p for p in terrain.placed if p.x1 > x - LOOK_BEHIND and p.x0 < x + LOOK_AHEAD]
+    stride, clearance, max_step, gait = FLAT_STRIDE, SWING_CLEARANCE, MAX_STEP, "walking"
+    for placed in near:
+        seg = placed.segment
+        if isinstance(seg, Stairs):
+            stride = min(stride, max(seg.run, 0.12))
+            gait = "climbing"
+        elif isinstance(seg, Slope):
+            stride = min(stride, SLOPE_STRIDE)
+            gait = "climbing"
+        elif isinstance(seg, Doorsill):
+            stride = min(stride, 0.2)
+            gait = "climbing"
+        elif isinstance(seg, Sand):
+            stride = min(stride, SAND_STRIDE)
+            clearance = max(clearance, SAND_CLEARANCE)
+        elif isinstance(seg, Gap):
+            max_step = max(max_step, GAP_MAX_STEP)
+    return WalkParams(stride=stride, max_step=max_step, clearance=clearance, gait=gait)
+
+
+def switch_for(terrain: Terrain, target_x: float) -> Configuration | None:
+    """The whole-robot configuration a front foot landing at ``target_x`` calls for, if any.
+
+    Stairs or slopes going up: backward_standing; going down: forward_standing.
+    """
+    index = int(terrain.segment_at([target_x])[0])
+    if index < 0:
+        return None
+    seg = terrain.placed[index].segment
+    if isinstance(seg, Stairs | Slope):
+        return Configuration.BACKWARD if seg.level_change > 0 else Configuration.FORWARD
+    return None
+
+
+def make_plan(mission: Mission, terrain: Terrain, robot: Robot) -> Plan:
+    """The actions that carry the robot from its start to the goal."""
+    plan = Plan()
+    leg = robot.legs["LF"]
+    hip_x = float(leg.hip_in_base[0])
+    reach = SPRAWL_REACH_FRACTION * (leg.thigh + leg.shank)
+    sprawl_offset = hip_x + reach + robot.foot_radius + SPRAWL_MARGIN
+    configuration = mission.start.configuration
+    x = mission.start.x
+    goal = terrain.goal_x
+    for z0, z1 in _sprawl_zones(terrain):
+        if z1 <= x or z0 >= goal:
+            continue
+        enter, leave = z0 - sprawl_offset, z1 + sprawl_offset
+        if configuration is not Configuration.SPRAWLING:
+            if enter > x:
+                plan.actions.append(Action("walk", enter))
+            plan.actions.append(Action("switch", enter, Configuration.OUTWARD))
+            plan.actions.append(Action("to_sprawling", enter))
+            configuration = Configuration.SPRAWLING
+        end = min(leave, goal)
+        plan.actions.append(Action("crawl", end))
+        x = end
+        if end < goal:
+            plan.actions.append(Action("from_sprawling", end))
+            configuration = Configuration.OUTWARD
+    if x < goal:
+        if configuration is Configuration.SPRAWLING:
+            plan.actions.append(Action("from_sprawling", x))
+        plan.actions.append(Action("walk", goal))
+    # Parameters per segment, for the summary.
+    for placed in terrain.placed:
+        seg = placed.segment
+        mid = 0.5 * (placed.x0 + placed.x1)
+        if isinstance(seg, Stones):
+            plan.segments.append(SegmentParams(seg, "crawling", "sprawling", CRAWL_STRIDE, 0.0))
+            continue
+        params = walk_params(terrain, mid)
+        config = switch_for(terrain, mid)
+        label = config.value if config else ("per-leg rule" if isinstance(seg, Doorsill) else "-")
+        plan.segments.append(
+            SegmentParams(seg, params.gait, label, params.stride, params.clearance)
+        )
+    return plan
+
+
+__all__ = ["Action", "Plan", "SegmentParams", "make_plan", "switch_for", "walk_params"]

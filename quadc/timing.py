@@ -1,0 +1,242 @@
+"""Time law: pieces → timed motion → samples at the mission's rate (DESIGN §1 data flow).
+
+Each piece of a gait is a geometric path between two stances at rest. It is timed rest to
+rest along its joint-space arc length λ (2-norm), with a trapezoidal speed profile λ̇(t) whose
+cruise speed ``c`` and acceleration ``α`` are chosen to minimise the piece's duration
+``T = Λ/c + c/α`` subject to, at every point of the path and for every coordinate ``k``
+(12 joints, base x y z, base pitch)::
+
+    |q_k'| c <= v_k                       (speed)
+    |q_k'| α + |q_k''| c² <= a_k          (acceleration, with the path's curvature)
+
+where ' is d/dλ. The joint limits are the URDF velocity (15 rpm) and the documented joint
+acceleration limit (:class:`~quadc.limits.Thresholds`), each scaled by a safety factor so
+that the *sampled* table — which the checker differentiates numerically — stays inside them.
+The base limits keep body moves quasi-static: body moves happen on four supports, where the
+support rectangle leaves at least ~0.1 m around the centre of mass, and a body acceleration
+of 1.5 m/s² moves the zero-moment point by a·z/g ≈ 0.07 m at most.
+
+Samples are then taken at t = k / rate; at each, the piece is evaluated exactly at its σ.
+The first and last samples are held at rest for :data:`REST_HOLD` so a robot standing still
+before and after the table sees no jump.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from quadc.gaits.motion import PathPoints, Piece
+from quadc.robot import Robot
+
+#: Fractions of the joint speed and acceleration limits the time law plans to [-]: the
+#: sampled table's finite differences differ slightly from the continuous profile.
+SPEED_SAFETY = 0.97
+ACCEL_SAFETY = 0.90
+#: Body (base) speed and acceleration limits [m/s], [m/s²] — see the module docstring.
+BASE_SPEED = 0.5
+BASE_ACCEL = 1.5
+#: Body pitch rate and angular acceleration limits [rad/s], [rad/s²].
+PITCH_SPEED = 0.5
+PITCH_ACCEL = 2.0
+#: Rest held at the start and the end of every table [s].
+REST_HOLD = 0.2
+#: Largest arc-length step of the grid the time law is computed on [rad].
+_GRID_STEP = 0.01
+_COARSE = 33
+
+
+@dataclass(frozen=True)
+class TimedPiece:
+    """A piece with its trapezoidal time law.
+
+    Attributes:
+        piece: the geometric piece.
+        sigma: grid of the piece's own parameter (M,).
+        arc: joint-space arc length at the grid points (M,) [rad].
+        cruise: cruise speed along the arc [rad/s].
+        accel: acceleration along the arc [rad/s²].
+        duration: [s].
+    """
+
+    piece: Piece
+    sigma: np.ndarray
+    arc: np.ndarray
+    cruise: float
+    accel: float
+    duration: float
+
+    @property
+    def length(self) -> float:
+        return float(self.arc[-1])
+
+    def arc_at(self, t: np.ndarray) -> np.ndarray:
+        """Arc length travelled after time t (M,) of the piece [rad]."""
+        t = np.clip(t, 0.0, self.duration)
+        if self.duration == 0.0:
+            return np.zeros_like(t)
+        length, c, a = self.length, self.cruise, self.accel
+        t_acc = c / a
+        if 2 * t_acc >= self.duration:  # triangle: the cruise speed is never reached
+            half = self.duration / 2
+            peak = a * half
+            return (
+                np.where(t <= half, 0.5 * a * t**2, length - 0.5 * a * (self.duration - t) ** 2)
+                if peak > 0
+                else t * 0
+            )
+        return np.where(
+            t <= t_acc,
+            0.5 * a * t**2,
+            np.where(
+                t >= self.duration - t_acc,
+                length - 0.5 * a * (self.duration - t) ** 2,
+                0.5 * a * t_acc**2 + c * (t - t_acc),
+            ),
+        )
+
+    def sigma_at(self, t: np.ndarray) -> np.ndarray:
+        """The piece's parameter σ at time t of the piece."""
+        if self.length == 0.0:
+            return np.where(t >= self.duration, 1.0, 0.0)
+        return np.interp(self.arc_at(t), self.arc, self.sigma)
+
+
+def _coordinates(points: PathPoints) -> np.ndarray:
+    """The coordinates the time law limits: joints, base x y z, pitch (M, 16)."""
+    return np.concatenate([points.joints, points.base, points.pitch[:, None]], axis=1)
+
+
+def _limits(robot: Robot, joint_accel: float) -> tuple[np.ndarray, np.ndarray]:
+    speed = np.concatenate([robot.velocity_limit * SPEED_SAFETY, [BASE_SPEED] * 3, [PITCH_SPEED]])
+    accel = np.concatenate(
+        [np.full(12, joint_accel * ACCEL_SAFETY), [BASE_ACCEL] * 3, [PITCH_ACCEL]]
+    )
+    return speed, accel
+
+
+def time_piece(robot: Robot, piece: Piece, joint_accel: float) -> TimedPiece:
+    """Time one piece rest to rest (see the module docstring)."""
+    coarse = np.linspace(0.0, 1.0, _COARSE)
+    q = _coordinates(piece.evaluate(robot, coarse))
+    rough = float(np.linalg.norm(np.diff(q[:, :12], axis=0), axis=1).sum())
+    if rough == 0.0 and np.abs(np.diff(q, axis=0)).max() == 0.0:
+        return TimedPiece(piece, coarse, np.zeros(_COARSE), 1.0, 1.0, 0.0)
+    m = int(np.clip(np.ceil(rough / _GRID_STEP), 2 * _COARSE, 4000)) + 1
+    sigma = np.linspace(0.0, 1.0, m)
+    q = _coordinates(piece.evaluate(robot, sigma))
+    step = np.linalg.norm(np.diff(q[:, :12], axis=0), axis=1)
+    # Pieces that move only the body's pitch or height still move joints; guard anyway.
+    step = np.maximum(step, 1e-12)
+    arc = np.concatenate([[0.0], np.cumsum(step)])
+    d1 = np.gradient(q, arc, axis=0)
+    d2 = np.gradient(d1, arc, axis=0)
+    speed, accel = _limits(robot, joint_accel)
+    a1 = np.abs(d1)
+    a2 = np.abs(d2)
+    c_max = float(np.min(speed / np.maximum(a1.max(axis=0), 1e-12)))
+    c_max = min(c_max, float(np.min(np.sqrt(accel / np.maximum(a2.max(axis=0), 1e-12)))) * 0.999)
+    length = float(arc[-1])
+    best = None
+    for c in np.linspace(c_max / 40, c_max, 40):
+        room = accel[None, :] - a2 * c * c
+        if (room <= 0).any():
+            continue
+        alpha = float(np.min(room / np.maximum(a1, 1e-12)))
+        if alpha <= 0:
+            continue
+        if c * c / alpha >= length:  # triangle profile: peak sqrt(length·α) < c
+            duration = 2 * np.sqrt(length / alpha)
+        else:
+            duration = length / c + c / alpha
+        if best is None or duration < best[0] - 1e-12:
+            best = (duration, float(c), alpha)
+    if best is None:  # pragma: no cover - c_max/40 always leaves room
+        raise RuntimeError("time law: no admissible speed")
+    duration, c, alpha = best
+    return TimedPiece(piece, sigma, arc, c, alpha, float(duration))
+
+
+@dataclass(frozen=True)
+class Samples:
+    """The sampled motion: what a Trajectory is built from.
+
+    Attributes:
+        time: (N,) [s]; base: (N, 3) [m]; pitch: (N,) [rad]; joints: (N, 12) [rad];
+        contacts: (N, 4); body_contact: (N,); configuration, gait: (N,) labels;
+        bound: the pure joint-speed bound of the sampled path,
+            Σ_k max_j |Δq_j| / v_max [s].
+    """
+
+    time: np.ndarray
+    base: np.ndarray
+    pitch: np.ndarray
+    joints: np.ndarray
+    contacts: np.ndarray
+    body_contact: np.ndarray
+    configuration: np.ndarray
+    gait: np.ndarray
+    pieces: tuple[TimedPiece, ...]
+    bound: float
+
+
+def sample(robot: Robot, timed: list[TimedPiece], rate_hz: int) -> Samples:
+    """Sample timed pieces at ``rate_hz``, with a rest hold at both ends."""
+    timed = [t for t in timed if t.duration > 0.0] or timed[:1]
+    durations = np.array([t.duration for t in timed])
+    starts = REST_HOLD + np.concatenate([[0.0], np.cumsum(durations)[:-1]])
+    total = REST_HOLD + float(durations.sum()) + REST_HOLD
+    count = int(np.ceil(total * rate_hz - 1e-9)) + 1
+    time = np.arange(count) / rate_hz
+    index = np.clip(np.searchsorted(starts, time, side="right") - 1, 0, len(timed) - 1)
+    base = np.empty((count, 3))
+    pitch = np.empty(count)
+    joints = np.empty((count, 12))
+    contacts = np.empty((count, 4), dtype=bool)
+    body = np.empty(count, dtype=bool)
+    configuration = np.empty(count, dtype=object)
+    gait = np.empty(count, dtype=object)
+    for k, piece in enumerate(timed):
+        rows = np.flatnonzero(index == k)
+        if rows.size == 0:
+            continue
+        local = time[rows] - starts[k]
+        sigma = piece.sigma_at(local)
+        points = piece.piece.evaluate(robot, sigma)
+        base[rows] = points.base
+        pitch[rows] = points.pitch
+        joints[rows] = points.joints
+        contacts[rows] = points.contacts
+        body[rows] = points.body_contact
+        moving = (local > 0.0) & (local < piece.duration)
+        configuration[rows] = np.where(
+            moving,
+            piece.piece.configuration,
+            np.where(local <= 0.0, piece.piece.start.configuration, piece.piece.end.configuration),
+        )
+        gait[rows] = np.where(moving, piece.piece.gait, "stand")
+    # The rest holds at both ends.
+    first = time < REST_HOLD
+    last = time >= starts[-1] + durations[-1]
+    gait[first] = "stand"
+    gait[last] = "stand"
+    configuration[last] = timed[-1].piece.end.configuration
+    step = np.abs(np.diff(joints, axis=0)) / robot.velocity_limit
+    bound = float(step.max(axis=1).sum())
+    return Samples(
+        time, base, pitch, joints, contacts, body, configuration, gait, tuple(timed), bound
+    )
+
+
+__all__ = [
+    "ACCEL_SAFETY",
+    "BASE_ACCEL",
+    "BASE_SPEED",
+    "REST_HOLD",
+    "SPEED_SAFETY",
+    "Samples",
+    "TimedPiece",
+    "sample",
+    "time_piece",
+]
