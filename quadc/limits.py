@@ -38,8 +38,8 @@ class Thresholds:
             rim) from the surface, either way [m]; a free foot (or a lifted body) closer to the
             surface than this counts as touching it, except while it is moving away from or
             towards its stance (lift-off and touch-down).
-        clearance: least distance between a link and the terrain or another link that does not
-            count as a collision [m].
+        clearance: a link at this distance or closer to the terrain or to another link collides
+            [m]; 0: touching or overlapping.
     """
 
     stability_margin: float = 0.03

@@ -2,9 +2,10 @@
 
 Only feet may touch the terrain (the contact check judges how), and the wheels and the body's
 underside while the body rests or the robot is labelled ``sprawling``. Every other link — hips,
-thighs, shanks; the body and its wheels otherwise — must keep at least
-:attr:`~quadc.limits.Thresholds.clearance` from the solid terrain (sand at its unloaded rim,
-the laid stones). Legs must keep it from each other and from the body; shapes on the same
+thighs, shanks; the body and its wheels otherwise — must stay farther than
+:attr:`~quadc.limits.Thresholds.clearance` (0: touching counts) from the solid terrain (sand
+at its unloaded rim, the laid stones). Legs must stay so from each other and from the body;
+shapes on the same
 body or on a parent and its child (a thigh and its shank, a hip and the body) are not
 compared, since their joint holds them together.
 
@@ -164,6 +165,8 @@ class _Terrain:
         if box.segment < 0:
             return "the ground"
         seg = self.ctx.terrain.segments[box.segment]
+        if box.kind == seg.type:
+            return f"terrain.{box.segment} ({seg.type})"
         return f"the {box.kind.replace('_', ' ')} of terrain.{box.segment} ({seg.type})"
 
 
@@ -178,8 +181,8 @@ def _blocks(geom: RobotGeometry) -> list[tuple[np.ndarray, np.ndarray, np.ndarra
     part_of = np.array([s.part for s in geom.shapes])
     legs = [leg for leg in dict.fromkeys(leg_of.tolist()) if leg != "body"]
     groups: list[tuple[np.ndarray, np.ndarray]] = []
-    for a, leg in enumerate(legs):
-        for other in legs[a + 1 :]:
+    for index, leg in enumerate(legs):
+        for other in legs[index + 1 :]:
             groups.append((np.flatnonzero(leg_of == leg), np.flatnonzero(leg_of == other)))
         outer = np.flatnonzero((leg_of == leg) & (part_of != "HIP"))
         groups.append((outer, np.flatnonzero(leg_of == "body")))
@@ -254,12 +257,12 @@ def _self_distances(ctx: CheckContext, cutoff: float) -> np.ndarray:
             out[near, p] = np.maximum(out[near, p], (sphere - other.cover_radius).min(axis=1))
     rows, cols = np.nonzero(out < cutoff)
     for k, p in zip(rows.tolist(), cols.tolist(), strict=True):
-        a, b = (int(v) for v in pairs[p])
+        first, second = (int(v) for v in pairs[p])
         out[k, p] = _distance(
-            geom.shapes[a].geometry,
-            _transform(poses[a], k),
-            geom.shapes[b].geometry,
-            _transform(poses[b], k),
+            geom.shapes[first].geometry,
+            _transform(poses[first], k),
+            geom.shapes[second].geometry,
+            _transform(poses[second], k),
         )
     return np.minimum(out, CLEARANCE_CAP)
 
@@ -280,21 +283,22 @@ def check(ctx: CheckContext) -> CheckResult:
         def message(
             k: int, g: int = g, d: np.ndarray = d, link: str = shape.link, leg: str = shape.leg
         ) -> str:
-            verb = (
-                f"penetrates {terrain.what(k, g)} by"
-                if d[k] < 0
-                else (f"comes within {clearance * 1000:.0f} mm of {terrain.what(k, g)}:")
-            )
-            depth = abs(d[k]) * 1000 if d[k] < 0 else d[k] * 1000
+            what = terrain.what(k, g)
+            if d[k] < 0:
+                verb = f"penetrates {what} by {-d[k] * 1000:.1f} mm"
+            elif d[k] == 0:
+                verb = f"touches {what}"
+            else:
+                verb = f"is {d[k] * 1000:.1f} mm from {what} (clearance {clearance * 1000:g} mm)"
             only = (
                 "only feet may touch the terrain"
                 if leg != "body"
                 else "the body and its wheels may touch it only while resting or sprawling"
             )
-            return f"{link} {verb} {depth:.1f} mm; {only}"
+            return f"{link} {verb}; {only}"
 
         violations += grouped(
-            "collision", time, d < clearance, d, clearance, message, leg=shape.leg, worst="min"
+            "collision", time, d <= clearance, d, clearance, message, leg=shape.leg, worst="min"
         )
 
     pairs = geom.self_pairs
@@ -311,14 +315,14 @@ def check(ctx: CheckContext) -> CheckResult:
             what = (
                 f"overlap by {-d[k] * 1000:.1f} mm"
                 if d[k] < 0
-                else (f"come within {d[k] * 1000:.1f} mm")
+                else ("touch" if d[k] == 0 else f"come within {d[k] * 1000:.1f} mm")
             )
             return f"{x} and {y} {what}; legs must keep clear of each other and of the body"
 
         violations += grouped(
             "collision",
             time,
-            d < clearance,
+            d <= clearance,
             d,
             clearance,
             self_message,

@@ -10,10 +10,10 @@ the sphere to the terrain (:class:`~quadc.check.context.Gaps`), 0 when it rests 
   sends it) and the top of the laid stones, stone_size above.
 - A foot flagged free must be clear of the solid terrain (unloaded sand, laid stones): a gap
   above the tolerance. Within it the foot is on the surface, below it inside the terrain;
-  both are violations unless the foot is lifting off (the free stretch follows a stance and
-  the gap to the support surface grows from sample to sample until the foot is clear) or
-  touching down (the mirror image): a time law that leaves the ground smoothly spends a few
-  samples within a millimetre of it, and a foot leaving the sand rises through it.
+  both are violations unless the foot is lifting off (its gap to the support surface grows
+  at every sample until the foot is clear) or touching down (the mirror image): a time law
+  that leaves the ground smoothly spends a few samples within a millimetre of it, and a foot
+  leaving the sand rises through it. A foot flagged free that stays put is on the surface.
 - The wheels, reported as the leg ``body``, follow the same rules with ``body_contact``: while
   the body rests, every wheel's rim must be on the surface; while it is lifted, the wheels
   must be clear of it.
@@ -34,35 +34,40 @@ KINDS = ("contact",)
 _MOVING = 1e-9
 
 
-def transit(free: np.ndarray, gap: np.ndarray, near: np.ndarray) -> np.ndarray:
+def transit(free: np.ndarray, gap: np.ndarray, near: np.ndarray, sound: np.ndarray) -> np.ndarray:
     """Free samples excused from being near the surface: lift-off and touch-down.
 
     Args:
         free: the contact is flagged free (N,).
         gap: its gap to the support surface (N,) [m].
-        near: the contact is still near the surface there (N,).
+        near: it is near the surface, not clear of it (N,).
+        sound: it may be there while moving: not inside the support surface (N,).
 
     Returns:
-        Samples (N,) of a free stretch that lie on its lift-off ramp (right after a stance,
-        near the surface, the gap growing at every sample) or its touch-down ramp (right
-        before a stance, near the surface, the gap shrinking at every sample).
+        Samples (N,) of a free stretch that lead, rising at every sample, to its first clear
+        sample (lift-off), or follow its last clear sample, falling at every sample
+        (touch-down). A free stretch that never clears the surface has none.
     """
     n = free.shape[0]
     rising = np.zeros(n, dtype=bool)
     rising[:-1] = gap[1:] > gap[:-1] + _MOVING
     falling = np.zeros(n, dtype=bool)
     falling[1:] = gap[:-1] > gap[1:] + _MOVING
+    lifting = near & sound & rising
+    landing = near & sound & falling
     out = np.zeros(n, dtype=bool)
     starts, stops = runs(free)
     for a, b in zip(starts.tolist(), stops.tolist(), strict=True):
-        if a > 0:
-            ok = near[a:b] & rising[a:b]
-            length = b - a if ok.all() else int(np.argmin(ok))
-            out[a : a + length] = True
-        if b < n:
-            ok = (near[a:b] & falling[a:b])[::-1]
-            length = b - a if ok.all() else int(np.argmin(ok))
-            out[b - length : b] = True
+        clear = np.flatnonzero(~near[a:b])
+        if clear.size == 0:
+            continue
+        first, last = a + int(clear[0]), a + int(clear[-1])
+        ramp = lifting[a:first][::-1]
+        length = ramp.size if ramp.all() else int(np.argmin(ramp))
+        out[first - length : first] = True
+        ramp = landing[last + 1 : b]
+        length = ramp.size if ramp.all() else int(np.argmin(ramp))
+        out[last + 1 : last + 1 + length] = True
     return out
 
 
@@ -105,7 +110,7 @@ def check(ctx: CheckContext) -> CheckResult:
         who: str, what: str, free: np.ndarray, solid: np.ndarray, support: np.ndarray, leg: str
     ) -> np.ndarray:
         near = solid <= tol
-        excused = transit(free, support, near & (support >= -tol))
+        excused = transit(free, support, near, support >= -tol)
         below = free & (solid < -tol) & ~excused
         on = free & near & ~below & ~excused
 

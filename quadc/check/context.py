@@ -19,6 +19,7 @@ import dataclasses
 import weakref
 from dataclasses import dataclass
 from functools import cached_property
+from typing import Any
 
 import numpy as np
 
@@ -232,9 +233,9 @@ class CheckContext:
             return result
         expand = np.cumsum(new) - 1
 
-        def spread(value: object) -> object:
+        def spread(value: Any) -> Any:
             per_row = isinstance(value, np.ndarray) and value.shape[:1] == (rows.size,)
-            return value[expand] if per_row else value  # type: ignore[index]
+            return value[expand] if per_row else value
 
         return StaticsResult(
             **{f.name: spread(getattr(result, f.name)) for f in dataclasses.fields(result)}

@@ -105,12 +105,13 @@ class CheckResult:
 
     Attributes:
         violations: the violations, in time order.
-        summary: figures for the report's summary (floats, units in the key's docs).
+        summary: figures for the report's summary (floats, None when there is none; units
+            in the check's docs).
         series: per-sample curves (N,) for the report's figures, e.g. ``stability_margin``.
     """
 
     violations: list[Violation] = field(default_factory=list)
-    summary: dict[str, float | None] = field(default_factory=dict)
+    summary: dict[str, Any] = field(default_factory=dict)
     series: dict[str, np.ndarray] = field(default_factory=dict)
 
 

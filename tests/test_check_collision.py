@@ -1,0 +1,126 @@
+"""Collision: links against the terrain (exact below the band), legs against legs and the body."""
+
+from __future__ import annotations
+
+import coal
+import numpy as np
+import pytest
+
+from quadc.check import collision, run_checks
+from quadc.check.context import CheckContext
+from quadc.terrain import Terrain
+from tests.check_tables import (
+    damaged,
+    flat_terrain,
+    kinds,
+    mission,
+    shift_table,
+    slope_mission_text,
+    slope_table,
+    sprawl_table,
+)
+from tests.tables import packaged_robot
+
+
+def collisions(table, terrain=None):
+    return collision.check(CheckContext(table, terrain or flat_terrain(), packaged_robot()))
+
+
+@pytest.mark.parametrize("make", [shift_table, sprawl_table], ids=["standing", "sprawling"])
+def test_good_tables_collide_with_nothing(make) -> None:
+    result = collisions(make())
+    assert result.violations == []
+    assert 0 < result.summary["min_clearance"] < collision.CLEARANCE_CAP
+    assert result.summary["min_self_clearance"] > 0
+
+
+def test_sinking_the_body_into_the_ground_is_a_collision_of_the_shanks() -> None:
+    table = shift_table()
+    base = table.base_position - np.array([0.0, 0.0, 0.1])
+    report = run_checks(damaged(table, base_position=base), flat_terrain(), packaged_robot())
+    found = [v for v in report.violations if v.kind == "collision"]
+    assert {v.leg for v in found} == {"LF", "RF", "LH", "RH"}
+    for v in found:
+        assert v.value < 0 and v.limit == 0.0 and "SHANK penetrates" in v.message
+    assert report.summary["min_clearance"] < 0
+
+
+def _brute_force(ctx: CheckContext) -> np.ndarray:
+    """Smallest coal distance of any hip, thigh or shank to any solid box, per sample."""
+    geom = ctx.robot_geometry
+    boxes = ctx.terrain_geometry.solid.coal_objects
+    request = coal.DistanceRequest()
+    out = np.full(ctx.n, np.inf)
+    for g in geom.indices("HIP", "THIGH", "SHANK").tolist():
+        where = ctx.shape_poses[g]
+        for k in range(ctx.n):
+            tf = coal.Transform3s(where.rotation[k], where.origin[k])
+            for box, box_tf in boxes:
+                d = coal.distance(
+                    geom.shapes[g].geometry, tf, box, box_tf, request, coal.DistanceResult()
+                )
+                out[k] = min(out[k], d)
+    return out
+
+
+def test_clearance_is_exact_below_the_band_and_a_lower_bound_above() -> None:
+    table = shift_table().slice(0, 60)
+    lower = np.linspace(0.0, 0.06, table.n)  # the shanks sweep down through the band
+    sunk = damaged(table, base_position=table.base_position - lower[:, None] * [0, 0, 1])
+    ctx = CheckContext(sunk, flat_terrain(), packaged_robot())
+    clearance = collision.check(ctx).series["clearance"]
+    truth = _brute_force(ctx)
+    band = ctx.thresholds.clearance + collision.NARROW_BAND
+    exact = truth < band
+    assert exact.any() and (~exact).any()
+    assert np.allclose(clearance[exact], truth[exact], atol=1e-7)
+    assert (clearance[~exact] <= truth[~exact] + 1e-9).all()
+    assert (clearance[~exact] >= band).all()
+
+
+def test_a_leg_through_the_body_is_a_collision_naming_both() -> None:
+    table = shift_table()
+    q = table.joints.copy()
+    q[:, 0] = -np.pi / 2  # LF_HAA swings the leg sideways through the body
+    found = [v for v in collisions(damaged(table, joints=q)).violations]
+    assert any(v.leg == "LF" and "LF_THIGH and base" in v.message for v in found)
+
+
+def test_crossed_legs_are_a_leg_against_leg_collision() -> None:
+    table = shift_table()
+    q = table.joints.copy()
+    q[:, 1:3] = (0.9, 0.0)  # LF straight, swung back
+    q[:, 7:9] = (-0.9, 0.0)  # LH straight, swung forward: the shanks cross
+    found = collisions(damaged(table, joints=q)).violations
+    assert any("LF_SHANK and LH_SHANK overlap" in v.message for v in found)
+
+
+def test_wheels_on_the_ground_are_allowed_only_while_resting_or_sprawling() -> None:
+    table = sprawl_table()
+    assert collisions(table).violations == []
+    resting_label_only = damaged(table, body_contact=np.zeros(table.n, dtype=bool))
+    assert collisions(resting_label_only).violations == []  # still labelled sprawling
+    standing = damaged(resting_label_only, configuration=np.full(table.n, "outward_standing"))
+    found = collisions(standing).violations
+    assert found and {v.leg for v in found} == {"body"}
+    assert any("WHEEL" in v.message for v in found)
+
+
+def test_laid_stones_are_solid_for_the_shanks() -> None:
+    stones = mission(
+        "schema_version: 1\nterrain:\n  - {type: flat, length: 0.5}\n"
+        "  - {type: stones, length: 1.5, height: 0.01, stone_size: 0.08, seed: 3}\n"
+        "  - {type: flat, length: 1.0}\n"
+    )
+    table = shift_table()
+    on_floor = damaged(table, base_position=table.base_position + [1.25, 0.0, 0.01])
+    report = run_checks(on_floor, Terrain.from_mission(stones), packaged_robot())
+    assert kinds(report) == {"collision"}  # the loaded feet among the stones are fine
+    assert all("stone of terrain.1" in v.message for v in report.violations)
+
+
+def test_a_slope_is_measured_on_its_pitched_box() -> None:
+    terrain = Terrain.from_mission(mission(slope_mission_text(20)))
+    result = collisions(slope_table(angle_deg=20.0), terrain)
+    assert result.violations == []
+    assert 0 < result.summary["min_clearance"] < 0.1

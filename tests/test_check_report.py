@@ -1,0 +1,98 @@
+"""The whole check: good tables pass, the report's JSON is DESIGN §5's, violations are grouped."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from quadc.check import CHECKS, run_checks
+from quadc.check.violation import KINDS, Violation, grouped, runs
+from quadc.terrain import Terrain
+from tests.check_tables import (
+    damaged,
+    flat_terrain,
+    mission,
+    shift_table,
+    slope_mission_text,
+    slope_table,
+    sprawl_table,
+)
+from tests.tables import packaged_robot
+
+
+@pytest.mark.parametrize(
+    ("make", "terrain"),
+    [
+        (shift_table, flat_terrain),
+        (sprawl_table, flat_terrain),
+        (slope_table, lambda: Terrain.from_mission(mission(slope_mission_text(20)))),
+    ],
+    ids=["body_shift", "sprawling", "slope"],
+)
+def test_good_tables_pass_every_check(make, terrain) -> None:
+    report = run_checks(make(), terrain(), packaged_robot())
+    assert report.ok, [v.message for v in report.violations]
+    assert report.samples == make().n
+    for key in (
+        "min_stability_margin",
+        "max_torque_fraction",
+        "max_speed_fraction",
+        "min_clearance",
+    ):
+        assert math.isfinite(report.summary[key])
+    for name, curve in report.series.items():
+        assert curve.shape == (report.samples,), name
+
+
+def test_json_document_is_designs() -> None:
+    table = shift_table()
+    q = table.joints.copy()
+    q[:, 0] += 2 * math.pi
+    doc = run_checks(damaged(table, joints=q), flat_terrain(), packaged_robot()).to_json()
+    text = json.dumps(doc, allow_nan=False)  # finite numbers only
+    assert set(json.loads(text)) == {"ok", "samples", "violations", "summary"}
+    assert doc["ok"] is False and doc["samples"] == table.n
+    (v,) = doc["violations"]
+    assert {"kind", "time", "joint", "value", "limit", "message"} <= set(v)
+    assert "leg" not in v and v["kind"] in KINDS
+    for key in (
+        "min_stability_margin",
+        "max_torque_fraction",
+        "max_speed_fraction",
+        "min_clearance",
+    ):
+        assert isinstance(doc["summary"][key], float)
+
+
+def test_violations_are_sorted_by_time() -> None:
+    table = shift_table()
+    flags = table.contacts.copy()
+    flags[150:, 0] = False
+    q = table.joints.copy()
+    q[20:30, 11] += 0.0005 * np.array([1, -1] * 5)
+    report = run_checks(damaged(table, contacts=flags, joints=q), flat_terrain(), packaged_robot())
+    times = [v.time for v in report.violations]
+    assert times == sorted(times) and len(set(v.kind for v in report.violations)) > 1
+
+
+def test_consecutive_samples_make_one_violation_with_the_worst_value() -> None:
+    time = np.arange(8) / 10
+    value = np.array([0.0, 2.0, 5.0, 3.0, 0.0, 4.0, 0.0, 0.0])
+    found = grouped("slip", time, value > 1.0, value, 1.0, lambda k: f"at {k}", leg="LF")
+    assert found == [
+        Violation("slip", 0.1, 0.3, "LF", None, 5.0, 1.0, "at 2", 3),
+        Violation("slip", 0.5, 0.5, "LF", None, 4.0, 1.0, "at 5", 1),
+    ]
+    starts, stops = runs(np.array([True, True, False, True]))
+    assert starts.tolist() == [0, 3] and stops.tolist() == [2, 4]
+
+
+def test_every_kind_has_a_check() -> None:
+    from quadc.check import collision, contact, joints, slip, stability, torque
+
+    modules = (joints, stability, torque, collision, slip, contact)
+    assert sorted(k for m in modules for k in m.KINDS) == sorted(KINDS)
+    assert list(CHECKS) == ["joints", "stability", "torque", "collision", "slip", "contact"]
