@@ -105,7 +105,7 @@ def initial_stance(robot: Robot, terrain: Terrain, mission: Mission) -> Stance:
     return stance
 
 
-def _front_switch_rule(b: GaitBuilder, terrain: Terrain):  # noqa: ANN202
+def _front_switch_rule(b: GaitBuilder, terrain: Terrain):
     """Before a front foot steps onto stairs or a slope, switch the whole robot (§III)."""
 
     def rule(leg: int, target_x: float, where: str) -> None:

@@ -65,7 +65,7 @@ def mammal_configuration(front: Knee, hind: Knee) -> Configuration:
 STANCE_HEIGHT_FRACTION = 0.75
 #: Sprawling: front feet this far ahead of the front hips, hind feet behind the hind hips, as
 #: a fraction of the span: far enough for the feet to clear the body (Fig. 9) [-].
-SPRAWL_REACH_FRACTION = 0.42
+SPRAWL_REACH_FRACTION = 0.45
 
 
 @dataclass(frozen=True)

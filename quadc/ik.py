@@ -6,11 +6,12 @@ and shank lengths — all read from the loaded :class:`~quadc.robot.Robot` — a
 ``p`` relative to the HAA joint is solved in closed form:
 
 * HAA: the foot's plane is at distance ``D`` from the HAA axis, so in the hip's y–z plane
-  ``(p_y, p_z) = R_x(q1) (D, -s)`` with ``s = sqrt(p_y² + p_z² - D²)``, the leg pointing away
-  from the body's top (the branch of every configuration of Table II).
+  ``(p_y, p_z) = R_x(q1) (D, ∓s)`` with ``s = sqrt(p_y² + p_z² - D²)``; of the two solutions
+  the one with HAA nearest zero is taken (the leg plane upright: every configuration of
+  Table II, and continuous when a sprawled foot rises past its hip).
 * KFE: ``cos q3 = (r² - l1² - l2²) / (2 l1 l2)`` with ``r`` the span in the leg plane; the
   sign of ``q3`` is the knee direction (DESIGN §2: KFE > 0 bends the knee forward).
-* HFE: ``q2 = atan2(-x, s) - atan2(l2 sin q3, l1 + l2 cos q3)``.
+* HFE: ``q2 = atan2(-x, -z) - atan2(l2 sin q3, l1 + l2 cos q3)`` with ``z = ∓s`` in the plane.
 
 Unreachable targets raise :class:`~quadc.exceptions.UnreachableError`, answers outside the
 joint limits :class:`~quadc.exceptions.JointLimitError`; nothing is clamped and no NaN leaves.
@@ -94,10 +95,18 @@ def leg_ik(
         where = f"{context} (target {k})" if context and p.shape[0] > 1 else context
         span_k = float(span[k]) if radial2[k] >= 0 else float("nan")
         raise UnreachableError(leg.name, p[k], span_k, (r_min, r_max), context=where)
-    q1 = _wrap(np.arctan2(p[:, 2], p[:, 1]) - np.arctan2(-s, d))
+    # Two HAA solutions: the leg plane with the foot below the hip (in-plane z = -s) or above
+    # it (+s). Take the one with HAA nearest zero: for feet in their standard lateral plane
+    # it is continuous as a foot rises past its hip (sprawling), and it is the "below"
+    # solution of every standing posture.
+    below = _wrap(np.arctan2(p[:, 2], p[:, 1]) - np.arctan2(-s, d))
+    above = _wrap(np.arctan2(p[:, 2], p[:, 1]) - np.arctan2(s, d))
+    use_above = np.abs(above) < np.abs(below) - 1e-12
+    q1 = np.where(use_above, above, below)
+    z_leg = np.where(use_above, s, -s)
     cos3 = (span * span - l1 * l1 - l2 * l2) / (2 * l1 * l2)
     q3 = sign * np.arccos(np.clip(cos3, -1.0, 1.0))  # |cos3| <= 1 holds by the reach test
-    q2 = _wrap(np.arctan2(-p[:, 0], s) - np.arctan2(l2 * np.sin(q3), l1 + l2 * np.cos(q3)))
+    q2 = _wrap(np.arctan2(-p[:, 0], -z_leg) - np.arctan2(l2 * np.sin(q3), l1 + l2 * np.cos(q3)))
     out = np.stack([q1, q2, q3], axis=1)
     if check_limits:
         check_leg_limits(leg, out, context=context)

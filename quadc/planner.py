@@ -22,7 +22,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from quadc.configurations import Configuration, SPRAWL_REACH_FRACTION
+from quadc.configurations import SPRAWL_REACH_FRACTION, Configuration
 from quadc.gaits.builder import SWING_CLEARANCE
 from quadc.gaits.crawling import CRAWL_STRIDE
 from quadc.gaits.walking import WalkParams

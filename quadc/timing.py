@@ -23,6 +23,7 @@ before and after the table sees no jump.
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass
 
 import numpy as np
@@ -181,12 +182,30 @@ class Samples:
     bound: float
 
 
+def _transient_contact(first: Piece, second: Piece) -> bool:
+    """Does a contact exist only at the junction of two pieces (made, then released)?"""
+    inner = np.array([0.5])
+    a_contacts, a_body = first.flags(inner)
+    b_contacts, b_body = second.flags(inner)
+    at = np.append(first.end.contacts, first.end.body_contact)
+    during = np.append(a_contacts[0], a_body[0]) | np.append(b_contacts[0], b_body[0])
+    return bool((at & ~during).any())
+
+
 def sample(robot: Robot, timed: list[TimedPiece], rate_hz: int) -> Samples:
     """Sample timed pieces at ``rate_hz``, with a rest hold at both ends."""
     timed = [t for t in timed if t.duration > 0.0] or timed[:1]
     durations = np.array([t.duration for t in timed])
-    starts = REST_HOLD + np.concatenate([[0.0], np.cumsum(durations)[:-1]])
-    total = REST_HOLD + float(durations.sum()) + REST_HOLD
+    # A contact made at the end of one piece and released by the next would exist for an
+    # instant between two samples; dwell there for one sample so the table shows it.
+    dwell = (
+        np.array(
+            [_transient_contact(a.piece, b.piece) for a, b in itertools.pairwise(timed)] + [False]
+        )
+        / rate_hz
+    )
+    starts = REST_HOLD + np.concatenate([[0.0], np.cumsum(durations + dwell)[:-1]])
+    total = REST_HOLD + float(durations.sum() + dwell.sum()) + REST_HOLD
     count = int(np.ceil(total * rate_hz - 1e-9)) + 1
     time = np.arange(count) / rate_hz
     index = np.clip(np.searchsorted(starts, time, side="right") - 1, 0, len(timed) - 1)

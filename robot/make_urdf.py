@@ -36,17 +36,17 @@ KNEE_OFFSET = 0.045  # lateral offset of the knee linkage: the shank runs beside
 FOOT_RADIUS = 0.025  # [m]
 THIGH_RADIUS = 0.02  # [m]
 SHANK_RADIUS = 0.018  # [m]
-HIP_RADIUS = 0.05  # HFE/KFE drive housing, a cylinder about y [m]
+HIP_RADIUS = 0.045  # HFE/KFE drive housing, a cylinder about y [m]
 HIP_MASS = 4.5  # the HFE drive and the KFE drive that works the knee linkage [kg]
 THIGH_MASS = 2.2  # thigh tube and the knee push rod [kg]
 SHANK_MASS = 1.0  # [kg]
 FOOT_MASS = 0.3  # [kg]
 WHEEL_MASS = 0.25  # [kg]
-WHEEL_RADIUS = 0.04  # [m]
+WHEEL_RADIUS = 0.05  # [m]
 WHEEL_WIDTH = 0.03  # [m]
 WHEEL_X = 0.22  # wheels at x = ±WHEEL_X [m]
 WHEEL_Y = 0.06  # wheels at y = ±WHEEL_Y [m]
-WHEEL_DROP = 0.03  # wheel centre below the body's underside [m]
+WHEEL_DROP = 0.06  # wheel centre below the body's underside [m]
 ACTIVE_WHEELS = ("LH", "RH")  # two active (driven) wheels, two passive, Table I / §II
 DEAD_ZONE_DEG = 30.0  # 360 - 330
 BODY_MASS = TOTAL_MASS - 4 * LEG_MASS - 4 * WHEEL_MASS

@@ -36,16 +36,16 @@
     <inertial>
       <origin xyz="0.0 0.02 0.0" rpy="0 0 0"/>
       <mass value="4.5"/>
-      <inertia ixx="0.0034125" ixy="0" ixz="0" iyy="0.005625" iyz="0" izz="0.0034125"/>
+      <inertia ixx="0.002878125" ixy="0" ixz="0" iyy="0.00455625" iyz="0" izz="0.002878125"/>
     </inertial>
     <visual>
       <origin xyz="0.0 0.02 0.0" rpy="1.5707963267949 0 0"/>
-      <geometry><cylinder radius="0.05" length="0.04"/></geometry>
+      <geometry><cylinder radius="0.045" length="0.04"/></geometry>
       <material name="hip"/>
     </visual>
     <collision>
       <origin xyz="0.0 0.02 0.0" rpy="1.5707963267949 0 0"/>
-      <geometry><cylinder radius="0.05" length="0.04"/></geometry>
+      <geometry><cylinder radius="0.045" length="0.04"/></geometry>
     </collision>
   </link>
   <joint name="LF_HFE" type="revolute">
@@ -130,16 +130,16 @@
     <inertial>
       <origin xyz="0.0 -0.02 0.0" rpy="0 0 0"/>
       <mass value="4.5"/>
-      <inertia ixx="0.0034125" ixy="0" ixz="0" iyy="0.005625" iyz="0" izz="0.0034125"/>
+      <inertia ixx="0.002878125" ixy="0" ixz="0" iyy="0.00455625" iyz="0" izz="0.002878125"/>
     </inertial>
     <visual>
       <origin xyz="0.0 -0.02 0.0" rpy="1.5707963267949 0 0"/>
-      <geometry><cylinder radius="0.05" length="0.04"/></geometry>
+      <geometry><cylinder radius="0.045" length="0.04"/></geometry>
       <material name="hip"/>
     </visual>
     <collision>
       <origin xyz="0.0 -0.02 0.0" rpy="1.5707963267949 0 0"/>
-      <geometry><cylinder radius="0.05" length="0.04"/></geometry>
+      <geometry><cylinder radius="0.045" length="0.04"/></geometry>
     </collision>
   </link>
   <joint name="RF_HFE" type="revolute">
@@ -224,16 +224,16 @@
     <inertial>
       <origin xyz="0.0 0.02 0.0" rpy="0 0 0"/>
       <mass value="4.5"/>
-      <inertia ixx="0.0034125" ixy="0" ixz="0" iyy="0.005625" iyz="0" izz="0.0034125"/>
+      <inertia ixx="0.002878125" ixy="0" ixz="0" iyy="0.00455625" iyz="0" izz="0.002878125"/>
     </inertial>
     <visual>
       <origin xyz="0.0 0.02 0.0" rpy="1.5707963267949 0 0"/>
-      <geometry><cylinder radius="0.05" length="0.04"/></geometry>
+      <geometry><cylinder radius="0.045" length="0.04"/></geometry>
       <material name="hip"/>
     </visual>
     <collision>
       <origin xyz="0.0 0.02 0.0" rpy="1.5707963267949 0 0"/>
-      <geometry><cylinder radius="0.05" length="0.04"/></geometry>
+      <geometry><cylinder radius="0.045" length="0.04"/></geometry>
     </collision>
   </link>
   <joint name="LH_HFE" type="revolute">
@@ -318,16 +318,16 @@
     <inertial>
       <origin xyz="0.0 -0.02 0.0" rpy="0 0 0"/>
       <mass value="4.5"/>
-      <inertia ixx="0.0034125" ixy="0" ixz="0" iyy="0.005625" iyz="0" izz="0.0034125"/>
+      <inertia ixx="0.002878125" ixy="0" ixz="0" iyy="0.00455625" iyz="0" izz="0.002878125"/>
     </inertial>
     <visual>
       <origin xyz="0.0 -0.02 0.0" rpy="1.5707963267949 0 0"/>
-      <geometry><cylinder radius="0.05" length="0.04"/></geometry>
+      <geometry><cylinder radius="0.045" length="0.04"/></geometry>
       <material name="hip"/>
     </visual>
     <collision>
       <origin xyz="0.0 -0.02 0.0" rpy="1.5707963267949 0 0"/>
-      <geometry><cylinder radius="0.05" length="0.04"/></geometry>
+      <geometry><cylinder radius="0.045" length="0.04"/></geometry>
     </collision>
   </link>
   <joint name="RH_HFE" type="revolute">
@@ -403,88 +403,88 @@
   <joint name="LF_WHEEL_JOINT" type="fixed">
     <parent link="base"/>
     <child link="LF_WHEEL"/>
-    <origin xyz="0.22 0.06 -0.09" rpy="0 0 0"/>
+    <origin xyz="0.22 0.06 -0.12" rpy="0 0 0"/>
   </joint>
   <link name="LF_WHEEL">
     <inertial>
       <origin xyz="0.0 0.0 0.0" rpy="0 0 0"/>
       <mass value="0.25"/>
-      <inertia ixx="0.00011875" ixy="0" ixz="0" iyy="0.0002" iyz="0" izz="0.00011875"/>
+      <inertia ixx="0.000175" ixy="0" ixz="0" iyy="0.0003125" iyz="0" izz="0.000175"/>
     </inertial>
     <visual>
       <origin xyz="0.0 0.0 0.0" rpy="1.5707963267949 0 0"/>
-      <geometry><cylinder radius="0.04" length="0.03"/></geometry>
+      <geometry><cylinder radius="0.05" length="0.03"/></geometry>
       <material name="wheel"/>
     </visual>
     <collision>
       <origin xyz="0.0 0.0 0.0" rpy="1.5707963267949 0 0"/>
-      <geometry><cylinder radius="0.04" length="0.03"/></geometry>
+      <geometry><cylinder radius="0.05" length="0.03"/></geometry>
     </collision>
   </link>
   <!-- RF wheel (passive) -->
   <joint name="RF_WHEEL_JOINT" type="fixed">
     <parent link="base"/>
     <child link="RF_WHEEL"/>
-    <origin xyz="0.22 -0.06 -0.09" rpy="0 0 0"/>
+    <origin xyz="0.22 -0.06 -0.12" rpy="0 0 0"/>
   </joint>
   <link name="RF_WHEEL">
     <inertial>
       <origin xyz="0.0 0.0 0.0" rpy="0 0 0"/>
       <mass value="0.25"/>
-      <inertia ixx="0.00011875" ixy="0" ixz="0" iyy="0.0002" iyz="0" izz="0.00011875"/>
+      <inertia ixx="0.000175" ixy="0" ixz="0" iyy="0.0003125" iyz="0" izz="0.000175"/>
     </inertial>
     <visual>
       <origin xyz="0.0 0.0 0.0" rpy="1.5707963267949 0 0"/>
-      <geometry><cylinder radius="0.04" length="0.03"/></geometry>
+      <geometry><cylinder radius="0.05" length="0.03"/></geometry>
       <material name="wheel"/>
     </visual>
     <collision>
       <origin xyz="0.0 0.0 0.0" rpy="1.5707963267949 0 0"/>
-      <geometry><cylinder radius="0.04" length="0.03"/></geometry>
+      <geometry><cylinder radius="0.05" length="0.03"/></geometry>
     </collision>
   </link>
   <!-- LH wheel (active) -->
   <joint name="LH_WHEEL_JOINT" type="fixed">
     <parent link="base"/>
     <child link="LH_WHEEL"/>
-    <origin xyz="-0.22 0.06 -0.09" rpy="0 0 0"/>
+    <origin xyz="-0.22 0.06 -0.12" rpy="0 0 0"/>
   </joint>
   <link name="LH_WHEEL">
     <inertial>
       <origin xyz="0.0 0.0 0.0" rpy="0 0 0"/>
       <mass value="0.25"/>
-      <inertia ixx="0.00011875" ixy="0" ixz="0" iyy="0.0002" iyz="0" izz="0.00011875"/>
+      <inertia ixx="0.000175" ixy="0" ixz="0" iyy="0.0003125" iyz="0" izz="0.000175"/>
     </inertial>
     <visual>
       <origin xyz="0.0 0.0 0.0" rpy="1.5707963267949 0 0"/>
-      <geometry><cylinder radius="0.04" length="0.03"/></geometry>
+      <geometry><cylinder radius="0.05" length="0.03"/></geometry>
       <material name="wheel"/>
     </visual>
     <collision>
       <origin xyz="0.0 0.0 0.0" rpy="1.5707963267949 0 0"/>
-      <geometry><cylinder radius="0.04" length="0.03"/></geometry>
+      <geometry><cylinder radius="0.05" length="0.03"/></geometry>
     </collision>
   </link>
   <!-- RH wheel (active) -->
   <joint name="RH_WHEEL_JOINT" type="fixed">
     <parent link="base"/>
     <child link="RH_WHEEL"/>
-    <origin xyz="-0.22 -0.06 -0.09" rpy="0 0 0"/>
+    <origin xyz="-0.22 -0.06 -0.12" rpy="0 0 0"/>
   </joint>
   <link name="RH_WHEEL">
     <inertial>
       <origin xyz="0.0 0.0 0.0" rpy="0 0 0"/>
       <mass value="0.25"/>
-      <inertia ixx="0.00011875" ixy="0" ixz="0" iyy="0.0002" iyz="0" izz="0.00011875"/>
+      <inertia ixx="0.000175" ixy="0" ixz="0" iyy="0.0003125" iyz="0" izz="0.000175"/>
     </inertial>
     <visual>
       <origin xyz="0.0 0.0 0.0" rpy="1.5707963267949 0 0"/>
-      <geometry><cylinder radius="0.04" length="0.03"/></geometry>
+      <geometry><cylinder radius="0.05" length="0.03"/></geometry>
       <material name="wheel"/>
     </visual>
     <collision>
       <origin xyz="0.0 0.0 0.0" rpy="1.5707963267949 0 0"/>
-      <geometry><cylinder radius="0.04" length="0.03"/></geometry>
+      <geometry><cylinder radius="0.05" length="0.03"/></geometry>
     </collision>
   </link>
 </robot>

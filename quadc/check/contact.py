@@ -14,6 +14,10 @@ the sphere to the terrain (:class:`~quadc.check.context.Gaps`), 0 when it rests 
   at every sample until the foot is clear) or touching down (the mirror image): a time law
   that leaves the ground smoothly spends a few samples within a millimetre of it, and a foot
   leaving the sand rises through it. A foot flagged free that stays put is on the surface.
+- Over a stones case, between its floor and stone_size above it, a contact may be flagged
+  either way: where the stones lie is unknown to whoever wrote the table (DESIGN §3), so a
+  foot reaching for the floor, or a wheel lifting off it, cannot know when it meets a stone.
+  Below the floor, or flagged loaded above the band, is still a violation.
 - The wheels, reported as the leg ``body``, follow the same rules with ``body_contact``: while
   the body rests, every wheel's rim must be on the surface; while it is lifted, the wheels
   must be clear of it.
@@ -71,6 +75,13 @@ def transit(free: np.ndarray, gap: np.ndarray, near: np.ndarray, sound: np.ndarr
     return out
 
 
+def _in_stones_band(
+    support: np.ndarray, band: np.ndarray, loose: np.ndarray, tol: float
+) -> np.ndarray:
+    """Over a stones case, between its floor and the largest stone above it."""
+    return loose & (support >= -tol) & (support <= band + tol)
+
+
 def check(ctx: CheckContext) -> CheckResult:
     """Check the contact flags against where the feet and the wheels are."""
     tol = ctx.thresholds.contact_tolerance
@@ -107,10 +118,16 @@ def check(ctx: CheckContext) -> CheckResult:
         return np.where(loaded, np.maximum(np.maximum(-tol - gap, gap - high), 0.0), 0.0)
 
     def free_rules(
-        who: str, what: str, free: np.ndarray, solid: np.ndarray, support: np.ndarray, leg: str
+        who: str,
+        what: str,
+        free: np.ndarray,
+        solid: np.ndarray,
+        support: np.ndarray,
+        leg: str,
+        unknowable: np.ndarray,
     ) -> np.ndarray:
         near = solid <= tol
-        excused = transit(free, support, near, support >= -tol)
+        excused = transit(free, support, near, support >= -tol) | unknowable
         below = free & (solid < -tol) & ~excused
         on = free & near & ~below & ~excused
 
@@ -137,7 +154,13 @@ def check(ctx: CheckContext) -> CheckResult:
             f"{leg} foot", "loaded", loaded, feet.support[:, i], feet.band[:, i], leg
         )
         err_free = free_rules(
-            f"{leg} foot", "free", ~loaded, feet.solid[:, i], feet.support[:, i], leg
+            f"{leg} foot",
+            "free",
+            ~loaded,
+            feet.solid[:, i],
+            feet.support[:, i],
+            leg,
+            _in_stones_band(feet.support[:, i], feet.band[:, i], feet.loose[:, i], tol),
         )
         error[:, i] = np.maximum(err_loaded, err_free)
 
@@ -164,6 +187,12 @@ def check(ctx: CheckContext) -> CheckResult:
             wheels.solid.min(axis=1),
             wheels.support.min(axis=1),
             "body",
+            np.where(
+                wheels.loose.any(axis=1),
+                _in_stones_band(wheels.support, wheels.band, wheels.loose, tol).any(axis=1)
+                & (wheels.support >= -tol).all(axis=1),
+                False,
+            ),
         ),
     )
     error[:, 4] = body_error

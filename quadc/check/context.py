@@ -49,11 +49,14 @@ class Gaps:
         band: how far above the support surface the contact may still rest (N, 4) [m] (the
             sand's sink, a stones case's stone size; 0 elsewhere).
         solid: signed distance to the solid terrain, unloaded sand and laid stones (N, 4) [m].
+        loose: the nearest support is a stones case's floor, under stones the table's author
+            cannot know (N, 4).
     """
 
     support: np.ndarray
     band: np.ndarray
     solid: np.ndarray
+    loose: np.ndarray
 
 
 def _subset(kin: Kinematics, rows: np.ndarray) -> Kinematics:
@@ -178,12 +181,14 @@ class CheckContext:
         points = centres.reshape(-1, 3)
         support, box = geometry.support.nearest(points, radius, GAP_REACH)
         band = np.where(box >= 0, geometry.support.band[np.maximum(box, 0)], 0.0)
+        loose = (box >= 0) & geometry.loose[np.maximum(box, 0)]
         solid = geometry.solid_distance(points, radius, GAP_REACH)
         shape = centres.shape[:-1]
         return Gaps(
             np.minimum(support, GAP_REACH).reshape(shape),
             band.reshape(shape),
             np.minimum(solid, GAP_REACH).reshape(shape),
+            loose.reshape(shape),
         )
 
     @cached_property

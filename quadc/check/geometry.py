@@ -215,17 +215,20 @@ class TerrainGeometry:
         solid: columns with the sand unloaded; what no link may enter (with ``stones``).
         stones: the laid stones.
         envelope: ``solid`` with each stones case raised to cover its stones.
+        loose: which ``support`` boxes are stones cases' floors, covered by stones the planner
+            cannot know (DESIGN §3).
     """
 
     support: BoxSet
     solid: BoxSet
     stones: BoxSet
     envelope: BoxSet
+    loose: np.ndarray  # (len(support),): the support box is a stones case's floor
 
     @classmethod
     def of(cls, terrain: Terrain) -> TerrainGeometry:
         """The views of one terrain."""
-        support, bands, solid, envelope = [], [], [], []
+        support, bands, solid, envelope, loose = [], [], [], [], []
         stones = []
         for box in terrain.boxes():
             if box.kind == "stone":
@@ -242,6 +245,7 @@ class TerrainGeometry:
                 band = seg.stone_size
                 cover = _raised(box, seg.stone_size)
             support.append(box)
+            loose.append(box.kind == "stones_case")
             bands.append(band)
             solid.append(rim)
             envelope.append(cover)
@@ -250,6 +254,7 @@ class TerrainGeometry:
             solid=BoxSet.of(solid),
             stones=BoxSet.of(stones),
             envelope=BoxSet.of(envelope),
+            loose=np.array(loose, dtype=bool),
         )
 
     def solid_distance(

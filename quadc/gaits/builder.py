@@ -30,8 +30,13 @@ from quadc.terrain import Terrain
 PLAN_MARGIN_EXTRA = 0.015
 #: Least clearance of a swinging foot sphere over the terrain's top [m].
 SWING_CLEARANCE = 0.05
+#: Longest hip–foot span a planted leg is given, as a fraction of its full reach [-]: Rule 2
+#: would stretch the legs on the lower level straight when one foot is up a step.
+SPAN_LIMIT_FRACTION = 0.93
 #: Samples of a piece at which balance and clearance are evaluated.
 _PROBE = np.linspace(0.0, 1.0, 17)
+#: Samples at which a piece is checked for reach and joint limits before it is accepted.
+_VALIDATE = np.linspace(0.0, 1.0, 65)
 
 
 class GaitError(InfeasibleError):
@@ -90,8 +95,27 @@ class GaitBuilder:
         angle = float(self.terrain.slope_angle(np.array([x]))[0])
         return np.array([x, self.foot_y(leg), z + self.robot.foot_radius / np.cos(angle)])
 
+    def safe_foot(self, leg: int, desired_x: float, where: str) -> np.ndarray:
+        """Foot centre on the safe foothold nearest ``desired_x`` (edges and holes avoided)."""
+        from quadc.gaits.climbing import foothold_intervals
+
+        best = None
+        for x0, x1 in foothold_intervals(self.terrain, self.robot):
+            x = min(max(desired_x, x0), x1)
+            if best is None or abs(x - desired_x) < abs(best - desired_x):
+                best = x
+        if best is None or abs(best - desired_x) > 0.15:
+            raise GaitError(where, f"{LEGS[leg]} has no safe foothold near x = {desired_x:.3f} m")
+        return self.foot_on_ground(leg, best)
+
     # -- pieces -----------------------------------------------------------------------------
-    def add(self, piece: Piece) -> Piece:
+    def add(self, piece: Piece, where: str = "") -> Piece:
+        """Append a piece after checking it is inside the legs' reach and joint limits."""
+        try:
+            piece.evaluate(self.robot, _VALIDATE)
+        except (UnreachableError, JointLimitError) as err:
+            x = float(piece.start.base[0])
+            raise GaitError(where or f"x = {x:.3f} m ({piece.gait})", str(err)) from err
         self.pieces.append(piece)
         self.stance = piece.end
         return piece
@@ -120,17 +144,33 @@ class GaitBuilder:
         """
         sigma = np.linspace(0.0, 1.0, 61)
         feet = piece.foot_paths(sigma)
-        r = self.robot.foot_radius
         worst = -np.inf
         for leg in np.flatnonzero(piece.moving):
             path = feet[:, leg]
-            xs = path[:, 0][:, None] + np.linspace(-r, r, 5)[None, :]
-            top = self.terrain.top(xs.ravel()).reshape(xs.shape).max(axis=1)
-            gap = path[:, 2] - r - top
             away = np.minimum(np.abs(path[:, 0] - path[0, 0]), np.abs(path[:, 0] - path[-1, 0]))
-            need = np.where(away > r + 0.02, clearance, -1e-9)
-            worst = max(worst, float((need - gap).max()))
+            far = away > self.robot.foot_radius + 0.02
+            # Away from its footholds a foot clears the top (sand's rim, the largest stone);
+            # at them it may sink to the loaded surface it stands on.
+            short = np.where(
+                far,
+                clearance - self.sphere_gap(path),
+                -1e-9 - self.sphere_gap(path, self.terrain.height),
+            )
+            worst = max(worst, float(short.max()))
         return worst
+
+    def sphere_gap(self, centres: np.ndarray, surface=None) -> np.ndarray:
+        """Vertical gap (M,) between foot spheres at ``centres`` (M, 3) and the terrain's top.
+
+        Exact in the x–z profile: the sphere's underside z_c - sqrt(r² - u²) against the top
+        at x_c + u, over the sphere's width; 0 for a foot standing tangent on a slope.
+        """
+        r = self.robot.foot_radius
+        u = np.linspace(-r, r, 11)
+        underside = centres[:, 2:3] - np.sqrt(np.maximum(r * r - u * u, 0.0))[None, :]
+        xs = centres[:, 0:1] + u[None, :]
+        top = (surface or self.terrain.top)(xs.ravel()).reshape(xs.shape)
+        return (underside - top).min(axis=1)
 
     def solvable(self, stance: Stance) -> bool:
         try:
@@ -176,6 +216,7 @@ class GaitBuilder:
         desired_x: float,
         gait: str,
         where: str,
+        landing: np.ndarray | None = None,
     ) -> None:
         """Shift the body so the CoM stays inside the other feet's support along ``motion``.
 
@@ -188,6 +229,8 @@ class GaitBuilder:
             desired_x: where the body would like its CoM in x (progress) [m].
             gait: gait label of the shift.
             where: for error messages.
+            landing: where the lifted feet will land (4, 3), so that the body is low enough
+                for them too.
         """
         support = np.ones(4, dtype=bool)
         support[lifted] = False
@@ -195,29 +238,30 @@ class GaitBuilder:
         want = self.margin
         target = np.array([desired_x, 0.0])
         for _ in range(8):
-            com_xy = inset_point(feet_xy, target, want)
-            base = self._base_for_com(com_xy, base_z, pitch)
-            trial = Stance(
-                base,
-                pitch,
-                self.stance.feet,
-                self.stance.knees,
-                self.stance.contacts,
-                self.stance.body_contact,
-                self.stance.configuration,
-                gait,
-            )
-            if not self.solvable(trial):
-                raise GaitError(
-                    where,
-                    "the body cannot shift over the support feet: a stance leg is out of reach",
+            try:
+                com_xy = inset_point(feet_xy, target, want)
+                base = self._base_for_com(com_xy, base_z, pitch)
+                base[2] = self.fit_height(base, pitch, self.stance.feet)
+                if landing is not None:
+                    base[2] = self.fit_height(base, pitch, landing)
+                trial = Stance(
+                    base,
+                    pitch,
+                    self.stance.feet,
+                    self.stance.knees,
+                    self.stance.contacts,
+                    self.stance.body_contact,
+                    self.stance.configuration,
+                    gait,
                 )
-            shift = BodyMove(self.stance, base, pitch, gait=gait)
-            pieces = motion(shift.end)
-            worst = min(
-                (self.balance_of(p, support).margin for p in pieces),
-                default=np.inf,
-            )
+                trial.solve(self.robot)
+                shift = BodyMove(self.stance, base, pitch, gait=gait)
+                pieces = motion(shift.end)
+                worst = min((self.balance_of(p, support).margin for p in pieces), default=np.inf)
+            except (UnreachableError, JointLimitError, ValueError) as err:
+                raise GaitError(
+                    where, f"no body position over the support feet reaches: {err}"
+                ) from err
             if worst >= self.margin - 1e-9:
                 self.add(shift)
                 for p in pieces:
@@ -229,6 +273,30 @@ class GaitBuilder:
             f"no body position keeps a {self.margin:.3f} m margin while "
             f"{', '.join(LEGS[k] for k in lifted)} is lifted",
         )
+
+    def leg_spans(self, base: np.ndarray, pitch: float, feet: np.ndarray) -> np.ndarray:
+        """In-plane hip–foot spans (4,) of feet (4, 3) for a body pose [m]."""
+        rot = quat_to_matrix(pitch_quat(np.array([pitch])))[0]
+        feet_in_base = (feet - base) @ rot
+        spans = np.empty(4)
+        for i, name in enumerate(LEGS):
+            geo = self.robot.legs[name]
+            p = feet_in_base[i] - geo.hip_in_base
+            spans[i] = np.sqrt(max(float(p @ p) - geo.lateral**2, 0.0))
+        return spans
+
+    def fit_height(self, base: np.ndarray, pitch: float, feet: np.ndarray) -> float:
+        """The base height, lowered until no planted leg is stretched beyond the span limit."""
+        geo = self.robot.legs["LF"]
+        limit = SPAN_LIMIT_FRACTION * (geo.thigh + geo.shank)
+        z = float(base[2])
+        for _ in range(20):
+            trial = np.array([base[0], base[1], z])
+            excess = float(self.leg_spans(trial, pitch, feet).max()) - limit
+            if excess <= 1e-6:
+                break
+            z -= excess + 1e-4
+        return z
 
     def _base_for_com(self, com_xy: np.ndarray, base_z: float, pitch: float) -> np.ndarray:
         """Base position (3,) whose CoM projects onto ``com_xy`` with the feet planted."""

@@ -43,7 +43,8 @@ def body_pose(robot: Robot, feet: np.ndarray) -> tuple[float, float]:
     front = feet[:2].mean(axis=0)
     hind = feet[2:].mean(axis=0)
     h = float(front[2] - hind[2])
-    length = float(front[0] - hind[0])
+    # L "is the same as that in the standard configuration" (§IV-B): the hips' spacing.
+    length = float(robot.legs["LF"].hip_in_base[0] - robot.legs["LH"].hip_in_base[0])
     alpha = math.atan2(h, length)  # Rule 1, Eq. (2)
     base_z = stance_height(robot) + float(feet[:, 2].mean())  # Rule 2
     return base_z, -alpha

@@ -22,16 +22,17 @@ import numpy as np
 from quadc.gaits.builder import GaitBuilder, GaitError
 from quadc.gaits.climbing import choose_foothold, foothold_intervals
 from quadc.gaits.motion import FeetMove
-from quadc.configurations import SPRAWL_REACH_FRACTION
 from quadc.gaits.transitions import resting_pose
-from quadc.robot import LEGS
+from quadc.robot import LEGS, pitch_quat
 
 #: Walking distance d of one crawling cycle [m].
 CRAWL_STRIDE = 0.15
 #: Clearance of the lifted body and wheels over the worst-case terrain top [m].
 BODY_CLEARANCE = 0.025
+#: Closest a crawling foot comes to its hip, along x [m] (see :func:`crawl_to`).
+CRAWL_NEAR = 0.2
 #: Clearance of the feet in phase 4 over the worst-case top [m].
-FEET_CLEARANCE = 0.04
+FEET_CLEARANCE = 0.02
 
 
 def _lift_height(b: GaitBuilder, x0: float, x1: float) -> float:
@@ -49,17 +50,40 @@ def _lift_height(b: GaitBuilder, x0: float, x1: float) -> float:
 
 
 def _wheels_clear_of_edges(b: GaitBuilder, x: float) -> bool:
-    """No wheel rests across an edge when the body's centre is at x."""
+    """No wheel rests against an edge when the body rests with its centre at x."""
+    z, pitch = resting_pose(b, x)
+    kin = b.robot.kinematics(
+        np.array([[x, 0.0, z]]), pitch_quat(np.array([pitch])), np.zeros((1, 12))
+    )
+    centres = kin.wheels()[0]
     r = b.robot.wheel_radius + 0.01
-    for wheel in b.robot.wheel_in_base:
-        wx = x + wheel[0]
-        if any(wx - r < e.x < wx + r for e in b.terrain.edges):
-            return False
-    return True
+    return not any(abs(c[0] - e.x) < r for c in centres for e in b.terrain.edges)
+
+
+def _feet_forward(b: GaitBuilder, targets: dict[int, np.ndarray], where: str) -> FeetMove:
+    """Phase 4: all feet forward through the air, as low as the worst-case stones allow."""
+    lift = FEET_CLEARANCE + 0.01
+    for _ in range(15):
+        moves = {}
+        for leg, target in targets.items():
+            start = b.stance.feet[leg]
+            high = max(float(start[2]), float(target[2]))
+            moves[leg] = (target, high - float(start[2]) + lift, high - float(target[2]) + lift)
+        piece = FeetMove(b.stance, moves, gait="crawling")
+        if b.clearance_of(piece, FEET_CLEARANCE) <= 0.0:
+            return piece
+        lift += 0.015
+    raise GaitError(where, "the feet cannot move forward clear of the stones")
 
 
 def crawl_to(b: GaitBuilder, goal_x: float, stride: float = CRAWL_STRIDE) -> None:
-    """Crawl until the body centre rests at ``goal_x`` (it starts resting, feet planted)."""
+    """Crawl until the body centre rests at ``goal_x`` (it starts resting, feet planted).
+
+    Each cycle starts with phase 4 — the feet forward while the body rests — so that a foot
+    always travels where it is far from its hip: the front feet between NEAR and NEAR + d
+    ahead of their hips, the hind feet between NEAR and NEAR + d behind theirs. A foot rising
+    close to its hip would need the thigh past the HFE range, straight up.
+    """
     intervals = foothold_intervals(b.terrain, b.robot)
     for _cycle in range(1000):
         x = float(b.stance.base[0])
@@ -71,30 +95,22 @@ def crawl_to(b: GaitBuilder, goal_x: float, stride: float = CRAWL_STRIDE) -> Non
             d -= 0.01
         x_new = x + d
         where = f"x = {x:.3f} m (crawling)"
+        targets = {}
+        for leg in range(4):
+            geo = b.robot.legs[LEGS[leg]]
+            offset = CRAWL_NEAR + d if geo.end > 0 else -CRAWL_NEAR
+            want = b.hip_x(leg, x) + offset
+            fx = choose_foothold(intervals, float(b.stance.feet[leg, 0]), want, 0.45)
+            if fx is None:
+                raise GaitError(where, f"{LEGS[leg]} has no safe foothold ahead")
+            targets[leg] = b.foot_on_ground(leg, fx)
+        b.add(_feet_forward(b, targets, where), where)
         z_lift = max(_lift_height(b, x, x_new), float(b.stance.base[2]) + 0.02)
         rest_z, rest_pitch = resting_pose(b, x_new)
         b.move_body(np.array([x, 0.0, z_lift]), 0.0, gait="crawling", body_contact=False)
         b.move_body(np.array([x_new, 0.0, z_lift]), 0.0, gait="crawling", body_contact=False)
         b.move_body(np.array([x_new, 0.0, rest_z]), rest_pitch, gait="crawling", body_contact=True)
-        moves = {}
-        for leg in range(4):
-            geo = b.robot.legs[LEGS[leg]]
-            reach = SPRAWL_REACH_FRACTION * (geo.thigh + geo.shank)
-            want = b.hip_x(leg, x_new) + geo.end * reach
-            current = float(b.stance.feet[leg, 0])
-            fx = choose_foothold(intervals, current, want, 0.4)
-            if fx is None:
-                raise GaitError(where, f"{LEGS[leg]} has no safe foothold ahead")
-            target = b.foot_on_ground(leg, fx)
-            top = max(float(b.stance.feet[leg, 2]), float(target[2]))
-            span = np.linspace(min(current, fx) - 0.03, max(current, fx) + 0.03, 50)
-            worst = float(b.terrain.top(span).max()) + b.robot.foot_radius
-            lift = max(top, worst) - float(b.stance.feet[leg, 2]) + FEET_CLEARANCE + 0.02
-            land = max(top, worst) - float(target[2]) + FEET_CLEARANCE + 0.02
-            moves[leg] = (target, lift, land)
-        piece = FeetMove(b.stance, moves, gait="crawling")
-        b.add(piece)
     raise GaitError(f"x = {b.stance.base[0]:.3f} m", "the crawl makes no progress")
 
 
-__all__ = ["BODY_CLEARANCE", "CRAWL_STRIDE", "FEET_CLEARANCE", "crawl_to"]
+__all__ = ["BODY_CLEARANCE", "CRAWL_NEAR", "CRAWL_STRIDE", "FEET_CLEARANCE", "crawl_to"]

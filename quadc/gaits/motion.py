@@ -96,12 +96,17 @@ class Piece:
     end: Stance
     gait: str
     configuration: str
+    #: Feet that travel during the piece (unloaded in between).
+    moving: np.ndarray = np.zeros(4, dtype=bool)
 
     def evaluate(self, robot: Robot, sigma: np.ndarray) -> PathPoints:  # pragma: no cover
         raise NotImplementedError
 
-    def _flags(self, sigma: np.ndarray, moving: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Contacts: a moving foot is loaded only at the ends where it touches (σ = 0, 1)."""
+    def flags(self, sigma: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Loaded feet (M, 4) and body resting (M,) at σ: a moving foot is loaded only at the
+        ends where it touches (σ = 0, 1); the body rests in between only if it rests at both.
+        """
+        moving = self.moving
         m = sigma.shape[0]
         contacts = np.tile(self.start.contacts & ~moving, (m, 1))
         at_start = sigma <= 0.0
@@ -159,7 +164,7 @@ class BodyMove(Piece):
         rot = quat_to_matrix(pitch_quat(pitch))
         feet_in_base = np.einsum("mji,mkj->mki", rot, self.start.feet[None] - base[:, None, :])
         joints = solve_legs(robot, feet_in_base, self.start.knees, context=self.gait)
-        contacts, body = self._flags(sigma, np.zeros(4, dtype=bool))
+        contacts, body = self.flags(sigma)
         return PathPoints(base, pitch, joints, contacts, body)
 
 
@@ -235,7 +240,7 @@ class FeetMove(Piece):
         rot = quat_to_matrix(self.start.quat[None])[0]
         feet_in_base = (feet - self.start.base) @ rot
         joints = solve_legs(robot, feet_in_base, self.knees, context=self.gait)
-        contacts, body = self._flags(sigma, self.moving)
+        contacts, body = self.flags(sigma)
         base = np.tile(self.start.base, (m, 1))
         return PathPoints(base, np.full(m, self.start.pitch), joints, contacts, body)
 
@@ -283,7 +288,7 @@ class JointMove(Piece):
         s = _smooth(sigma)
         m = s.shape[0]
         joints = self.q0 + np.outer(s, self.q1 - self.q0)
-        contacts, body = self._flags(sigma, self.moving)
+        contacts, body = self.flags(sigma)
         base = np.tile(self.start.base, (m, 1))
         return PathPoints(base, np.full(m, self.start.pitch), joints, contacts, body)
 

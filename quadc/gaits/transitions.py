@@ -223,7 +223,7 @@ def to_sprawling(b: GaitBuilder, where: str) -> None:
     for leg in range(4):
         geo = b.robot.legs[LEGS[leg]]
         reach = SPRAWL_REACH_FRACTION * (geo.thigh + geo.shank)
-        targets[leg] = b.foot_on_ground(leg, b.hip_x(leg, x) + geo.end * reach)
+        targets[leg] = b.safe_foot(leg, b.hip_x(leg, x) + geo.end * reach, where)
     _step_feet(b, targets, where, "switching")
     rest_z, rest_pitch = resting_pose(b, x)
     b.move_body(
@@ -249,7 +249,7 @@ def from_sprawling(b: GaitBuilder, where: str) -> None:
         body_contact=False,
     )
     b.stance = b.stance.with_(configuration=Configuration.OUTWARD.value)
-    targets = np.array([b.foot_on_ground(leg, b.hip_x(leg, x)) for leg in range(4)])
+    targets = np.array([b.safe_foot(leg, b.hip_x(leg, x), where) for leg in range(4)])
     _step_feet(b, targets, where, Configuration.OUTWARD.value)
     b.stance = b.stance.with_(configuration=Configuration.OUTWARD.value)
 

@@ -25,8 +25,10 @@ from quadc.gaits.climbing import body_pose, choose_foothold, foothold_intervals
 from quadc.gaits.transitions import LEG_ORDER, configuration_of, flip_leg
 from quadc.robot import LEGS
 
-#: Height difference between footholds that counts as "higher" or "lower" for the knee rule [m].
-KNEE_RULE_STEP = 0.02
+#: Height difference between footholds that counts as "higher" or "lower" for the knee rule
+#: [m]: a riser lower than a quarter of the shank cannot catch it, so sand and stones cases
+#: (7 cm) are stepped onto without switching, as in the paper (§V-B).
+KNEE_RULE_STEP = 0.08
 
 
 @dataclass(frozen=True)
@@ -73,52 +75,105 @@ def walk_to(
             return
         params: WalkParams = params_at(x)
         next_x = min(x + params.stride, goal_x)
-        for leg in LEG_ORDER:
-            current = float(b.stance.feet[leg, 0])
-            desired = b.hip_x(leg, next_x)
-            where = f"x = {current:.3f} m ({LEGS[leg]})"
-            target_x = choose_foothold(intervals, current, desired, params.max_step)
-            if target_x is None:
-                raise GaitError(where, f"no safe foothold within {params.max_step:.2f} m")
-            target = b.foot_on_ground(leg, target_x)
-            if np.abs(target - b.stance.feet[leg]).max() < 1e-9:
-                continue
-            if before_swing is not None:
-                before_swing(leg, target_x, where)
-            if knee_rule:
-                _apply_knee_rule(b, leg, target, where)
-            feet_after = b.stance.feet.copy()
-            feet_after[leg] = target
-            base_z, pitch = body_pose(b.robot, b.stance.feet)
-            desired_com = float(feet_after[:, 0].mean())
-            b.shift_for(
-                [leg],
-                lambda s, leg=leg, target=target, where=where: [
-                    b.swing_piece(
-                        s, leg, target, gait=params.gait, clearance=params.clearance, where=where
-                    )
-                ],
-                base_z=base_z,
-                pitch=pitch,
-                desired_x=desired_com,
-                gait=params.gait,
-                where=where,
-            )
+        _cycle_with_backtracking(b, intervals, next_x, params, knee_rule, before_swing)
         if next_x >= goal_x - 1e-9:
             # Square the body over the feet by Rules 1 and 2: the walk ends at rest.
             base_z, pitch = body_pose(b.robot, b.stance.feet)
-            b.move_body(np.array([goal_x, 0.0, base_z]), pitch, gait=params.gait)
+            base = np.array([goal_x, 0.0, base_z])
+            base[2] = b.fit_height(base, pitch, b.stance.feet)
+            b.move_body(base, pitch, gait=params.gait)
             return
         if float(b.stance.base[0]) <= x + 1e-6:
             raise GaitError(f"x = {x:.3f} m", "the walk makes no progress")
     raise GaitError(f"x = {b.stance.base[0]:.3f} m", "the walk makes no progress")
 
 
+#: Leg orders tried for a cycle, in turn, when the lateral sequence cannot finish it (a tread
+#: that forces one foot far ahead can leave no balanced body position for the last leg).
+CYCLE_ORDERS = (
+    LEG_ORDER,
+    (2, 0, 1, 3),  # LH LF RF RH
+    (3, 1, 2, 0),  # RH RF LH LF
+    (3, 1, 0, 2),  # RH RF LF LH
+    (0, 2, 1, 3),  # LF LH RF RH
+    (1, 3, 0, 2),  # RF RH LF LH
+    (0, 1, 2, 3),  # LF RF LH RH
+    (2, 3, 0, 1),  # LH RH LF RF
+)
+
+
+def _cycle_with_backtracking(
+    b: GaitBuilder,
+    intervals: list[tuple[float, float]],
+    next_x: float,
+    params: WalkParams,
+    knee_rule: bool,
+    before_swing: callable | None,  # type: ignore[valid-type]
+) -> None:
+    """Move every leg once; on failure, start the cycle again in another leg order."""
+    saved = (len(b.pieces), b.stance, len(b.events))
+    first: GaitError | None = None
+    for order in CYCLE_ORDERS:
+        try:
+            for leg in order:
+                _step(b, leg, intervals, next_x, params, knee_rule, before_swing)
+            return
+        except GaitError as err:
+            first = first or err
+            del b.pieces[saved[0] :]
+            b.stance = saved[1]
+            del b.events[saved[2] :]
+    assert first is not None  # at least one order was tried
+    raise first
+
+
+def _step(
+    b: GaitBuilder,
+    leg: int,
+    intervals: list[tuple[float, float]],
+    next_x: float,
+    params: WalkParams,
+    knee_rule: bool,
+    before_swing: callable | None,  # type: ignore[valid-type]
+) -> None:
+    """One leg's step of a cycle: foothold, knee, body shift, swing."""
+    current = float(b.stance.feet[leg, 0])
+    desired = b.hip_x(leg, next_x)
+    where = f"x = {current:.3f} m ({LEGS[leg]})"
+    target_x = choose_foothold(intervals, current, desired, params.max_step)
+    if target_x is None:
+        raise GaitError(where, f"no safe foothold within {params.max_step:.2f} m")
+    target = b.foot_on_ground(leg, target_x)
+    if np.abs(target - b.stance.feet[leg]).max() < 1e-9:
+        return
+    if before_swing is not None:
+        before_swing(leg, target_x, where)
+    if knee_rule:
+        _apply_knee_rule(b, leg, target, where)
+    base_z, pitch = body_pose(b.robot, b.stance.feet)
+    landing = b.stance.feet.copy()
+    landing[leg] = target
+    # Carry the body forward with the feet: their mean, plus a quarter of this step.
+    desired_com = float(b.stance.feet[:, 0].mean()) + 0.25 * (target_x - current)
+    b.shift_for(
+        [leg],
+        lambda s: [
+            b.swing_piece(s, leg, target, gait=params.gait, clearance=params.clearance, where=where)
+        ],
+        base_z=base_z,
+        pitch=pitch,
+        desired_x=desired_com,
+        gait=params.gait,
+        where=where,
+        landing=landing,
+    )
+
+
 def _apply_knee_rule(b: GaitBuilder, leg: int, target: np.ndarray, where: str) -> None:
     """Flip the knee before a swing whose foothold is higher (→ backward) or lower (→ forward)."""
     rise = float(target[2] - b.stance.feet[leg, 2])
     knee = int(b.stance.knees[leg])
-    if rise > KNEE_RULE_STEP and knee > 0 or rise < -KNEE_RULE_STEP and knee < 0:
+    if (rise > KNEE_RULE_STEP and knee > 0) or (rise < -KNEE_RULE_STEP and knee < 0):
         b.events.append((float(b.stance.base[0]), f"{LEGS[leg]} knee flip"))
         flip_leg(b, leg, where)
         b.stance = b.stance.with_(configuration=configuration_of(b.stance.knees))
