@@ -43,6 +43,9 @@ NARROW_BAND = 0.01
 REFINE = 0.1
 #: Clearances are reported up to this [m]: beyond it nothing is near.
 CLEARANCE_CAP = 0.5
+#: Golden-section steps for a segment's distance to a box: 0.618^20 ≈ 7e-5 of its length.
+_GOLDEN_STEPS = 20
+_GOLDEN = (5**0.5 - 1) / 2
 
 
 def _transform(where: Placement, k: int) -> coal.Transform3s:
@@ -170,6 +173,69 @@ class _Terrain:
         return f"the {box.kind.replace('_', ' ')} of terrain.{box.segment} ({seg.type})"
 
 
+def _box_distance(local: np.ndarray, half: np.ndarray) -> np.ndarray:
+    """Signed distance of points (..., 3), in a box's frame, to the box of half sides ``half``."""
+    q = np.abs(local) - half
+    outside = np.sqrt(np.square(np.maximum(q, 0.0)).sum(axis=-1))
+    return outside + np.minimum(q.max(axis=-1), 0.0)
+
+
+def _segment_box_distance(a: np.ndarray, b: np.ndarray, half: np.ndarray) -> np.ndarray:
+    """A lower bound, within 0.1 mm, of the distance of segments a–b (m, 3) to a box.
+
+    The signed distance to a convex box is convex along a segment, so a golden-section search
+    finds its minimum; the bound subtracts what the last interval could hide (the distance is
+    1-Lipschitz along the segment's length).
+    """
+    e = b - a
+
+    def f(t: np.ndarray) -> np.ndarray:
+        return _box_distance(a + t[:, None] * e, half)
+
+    lo = np.zeros(a.shape[0])
+    hi = np.ones(a.shape[0])
+    c, d = hi - _GOLDEN * (hi - lo), lo + _GOLDEN * (hi - lo)
+    fc, fd = f(c), f(d)
+    for _ in range(_GOLDEN_STEPS):
+        left = fc < fd  # the minimum lies in [lo, d]
+        hi = np.where(left, d, hi)
+        lo = np.where(left, lo, c)
+        new = np.where(left, hi - _GOLDEN * (hi - lo), lo + _GOLDEN * (hi - lo))
+        f_new = f(new)
+        c, d = np.where(left, new, d), np.where(left, c, new)
+        fc, fd = np.where(left, f_new, fd), np.where(left, fc, f_new)
+    best = np.minimum(fc, fd)
+    return best - (hi - lo) * np.linalg.norm(e, axis=1)
+
+
+def _segment_distance(p1: np.ndarray, q1: np.ndarray, p2: np.ndarray, q2: np.ndarray) -> np.ndarray:
+    """Distance between segments p1–q1 and p2–q2 (m, 3), points allowed (Ericson, §5.1.9)."""
+    d1, d2, r = q1 - p1, q2 - p2, p1 - p2
+    a = np.einsum("mi,mi->m", d1, d1)
+    e = np.einsum("mi,mi->m", d2, d2)
+    f = np.einsum("mi,mi->m", d2, r)
+    c = np.einsum("mi,mi->m", d1, r)
+    b = np.einsum("mi,mi->m", d1, d2)
+    tiny = 1e-18
+    with np.errstate(divide="ignore", invalid="ignore"):
+        denom = a * e - b * b
+        s = np.where(denom > tiny, np.clip((b * f - c * e) / denom, 0.0, 1.0), 0.0)
+        t = np.where(e > tiny, (b * s + f) / e, 0.0)
+        s = np.where(
+            t < 0, np.clip(-c / a, 0.0, 1.0), np.where(t > 1, np.clip((b - c) / a, 0.0, 1.0), s)
+        )
+        s = np.where(a > tiny, s, 0.0)
+        t = np.clip(t, 0.0, 1.0)
+    gap = p1 + s[:, None] * d1 - (p2 + t[:, None] * d2)
+    return np.linalg.norm(gap, axis=1)
+
+
+def _axis(geom: RobotGeometry, g: int, where: Placement) -> tuple[np.ndarray, np.ndarray]:
+    """End points (n, 3) of the core segment of a sphere, cylinder or capsule."""
+    half = where.rotation[:, :, 2] * geom.shapes[g].half_length
+    return where.origin - half, where.origin + half
+
+
 def _blocks(geom: RobotGeometry) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
     """Groups of self-collision pairs culled together: (shapes A, shapes B, pair indices).
 
@@ -241,20 +307,36 @@ def _self_distances(ctx: CheckContext, cutoff: float) -> np.ndarray:
             i, j = pairs[p]
             d = gap(lo[i, rows], hi[i, rows], lo[j, rows], hi[j, rows])
             out[rows, p] = np.maximum(out[rows, p], d)
+            near = rows[out[rows, p] < cutoff]
+            if near.size == 0:
+                continue
+            if geom.shapes[i].kind != "box" and geom.shapes[j].kind != "box":
+                # Two spheres, cylinders or capsules: the distance of their core segments
+                # less both radii bounds them (exactly for spheres and capsules).
+                core = _segment_distance(
+                    *_axis(geom, i, poses[i].rows(near)), *_axis(geom, j, poses[j].rows(near))
+                )
+                bound = core - geom.shapes[i].radius - geom.shapes[j].radius
+                out[near, p] = np.maximum(out[near, p], bound)
+                continue
             # A link against the body's box: its spheres measured exactly against the box
             # are a tighter bound, which keeps thighs beside the body out of the narrow phase.
             if geom.shapes[j].kind == "box":
                 i, j = j, i
             box, other = geom.shapes[i], geom.shapes[j]
-            near = rows[out[rows, p] < cutoff]
-            if box.kind != "box" or other.kind == "box" or near.size == 0:
+            if other.kind == "box":
                 continue
             centres = geom.spheres(j, poses[j].rows(near))
             local = (centres - poses[i].origin[near, None]) @ poses[i].rotation[near]
-            q = np.abs(local) - box.half
-            inside = np.minimum(q.max(axis=2), 0.0)
-            sphere = np.sqrt(np.square(np.maximum(q, 0.0)).sum(axis=2)) + inside
-            out[near, p] = np.maximum(out[near, p], (sphere - other.cover_radius).min(axis=1))
+            sphere = _box_distance(local, box.half) - other.cover_radius
+            out[near, p] = np.maximum(out[near, p], sphere.min(axis=1))
+            near = near[out[near, p] < cutoff]
+            if other.kind in ("cylinder", "capsule") and near.size:
+                # Tighter still: the capsule round the cylinder, exact at its side.
+                ends = np.stack(_axis(geom, j, poses[j].rows(near)), axis=1)
+                local = (ends - poses[i].origin[near, None]) @ poses[i].rotation[near]
+                capsule = _segment_box_distance(local[:, 0], local[:, 1], box.half)
+                out[near, p] = np.maximum(out[near, p], capsule - other.radius)
     rows, cols = np.nonzero(out < cutoff)
     for k, p in zip(rows.tolist(), cols.tolist(), strict=True):
         first, second = (int(v) for v in pairs[p])
