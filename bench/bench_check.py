@@ -3,6 +3,7 @@
 Run from the checkout (one core: BLAS threads are pinned to 1 before numpy loads)::
 
     python bench/bench_check.py                      # the long synthetic table
+    python bench/bench_check.py --compile missions/sand_stones.yaml
     python bench/bench_check.py --table T.csv --mission M.yaml
 
 The issue 5 target is 20,000 samples/s for the complete check, statics QP included, on one
@@ -71,15 +72,25 @@ def synthetic_table(robot: Robot, repeats: int = 100) -> tuple[Trajectory, Terra
     return table, Terrain.from_mission(mission), mission.limits
 
 
-def table_source(args: argparse.Namespace, robot: Robot) -> tuple[Trajectory, Terrain, Thresholds]:
-    """The table to time: the one given, else the long synthetic one.
+def compiled_table(path: str) -> tuple[Trajectory, Terrain, Thresholds]:
+    """A reference mission compiled by quadc (its table, terrain and limits)."""
+    from quadc.compiler import compile_mission
 
-    When the compiler exists, the longest reference mission (``missions/course.yaml``,
-    compiled) becomes the default here.
+    compiled = compile_mission(path)
+    return compiled.trajectory, compiled.terrain, compiled.mission.limits
+
+
+def table_source(args: argparse.Namespace, robot: Robot) -> tuple[Trajectory, Terrain, Thresholds]:
+    """The table to time: one given or compiled on the command line, else the synthetic one.
+
+    To make the longest reference mission the default once it compiles, return
+    ``compiled_table("missions/course.yaml")`` here.
     """
     if args.table:
         mission = load_mission(args.mission)
         return read_table(args.table), Terrain.from_mission(mission), mission.limits
+    if args.compile:
+        return compiled_table(args.compile)
     return synthetic_table(robot, args.repeats)
 
 
@@ -100,6 +111,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--table", help="a table (.csv or .mcap) to time instead")
     parser.add_argument("--mission", help="its mission (with --table)")
+    parser.add_argument("--compile", metavar="MISSION", help="compile MISSION and time its table")
     parser.add_argument("--repeats", type=int, default=100, help="synthetic table repeats")
     parser.add_argument("--repeat", type=int, default=3, help="timed runs per figure")
     args = parser.parse_args()
