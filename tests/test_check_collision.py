@@ -6,9 +6,10 @@ import coal
 import numpy as np
 import pytest
 
-from quadc.check import collision, run_checks
+from quadc.check import Violation, collision, contact, run_checks
 from quadc.check.context import CheckContext
 from quadc.terrain import Terrain
+from quadc.trajectory import Trajectory
 from tests.check_tables import (
     damaged,
     flat_terrain,
@@ -95,15 +96,23 @@ def test_crossed_legs_are_a_leg_against_leg_collision() -> None:
     assert any("LF_SHANK and LH_SHANK overlap" in v.message for v in found)
 
 
-def test_wheels_on_the_ground_are_allowed_only_while_resting_or_sprawling() -> None:
+def test_the_body_may_enter_the_terrain_only_while_resting_or_sprawling() -> None:
     table = sprawl_table()
-    assert collisions(table).violations == []
-    resting_label_only = damaged(table, body_contact=np.zeros(table.n, dtype=bool))
+    sunk = damaged(table, base_position=table.base_position - [0.0, 0.0, 0.01])
+    assert collisions(sunk).violations == []  # resting: the contact check judges the wheels
+    resting_label_only = damaged(sunk, body_contact=np.zeros(table.n, dtype=bool))
     assert collisions(resting_label_only).violations == []  # still labelled sprawling
     standing = damaged(resting_label_only, configuration=np.full(table.n, "outward_standing"))
     found = collisions(standing).violations
     assert found and {v.leg for v in found} == {"body"}
-    assert any("WHEEL" in v.message for v in found)
+    assert any("WHEEL penetrates" in v.message for v in found)
+    touching = damaged(standing, base_position=table.base_position)
+    assert collisions(touching).violations == []  # touching: the contact check's business
+    assert {v.leg for v in contacts_check(touching)} == {"body"}
+
+
+def contacts_check(table: Trajectory) -> list[Violation]:
+    return contact.check(CheckContext(table, flat_terrain(), packaged_robot())).violations
 
 
 def test_laid_stones_are_solid_for_the_shanks() -> None:

@@ -2,12 +2,13 @@
 
 Only feet may touch the terrain (the contact check judges how), and the wheels and the body's
 underside while the body rests or the robot is labelled ``sprawling``. Every other link — hips,
-thighs, shanks; the body and its wheels otherwise — must stay farther than
-:attr:`~quadc.limits.Thresholds.clearance` (0: touching counts) from the solid terrain (sand
-at its unloaded rim, the laid stones). Legs must stay so from each other and from the body;
-shapes on the same
-body or on a parent and its child (a thigh and its shank, a hip and the body) are not
-compared, since their joint holds them together.
+thighs, shanks — must stay farther than :attr:`~quadc.limits.Thresholds.clearance` (0:
+touching counts) from the solid terrain (sand at its unloaded rim, the laid stones), and the
+body and its wheels must not come closer than it at other times; merely touching is the
+contact check's business there, which knows lift-off and touch-down (the sample where the
+wheels leave the ground). Legs must stay farther than the clearance from each other and from
+the body; shapes on the same body or on a parent and its child (a thigh and its shank, a hip
+and the body) are not compared, since their joint holds them together.
 
 Two phases, so that the cost grows with the number of near pairs:
 
@@ -380,7 +381,14 @@ def check(ctx: CheckContext) -> CheckResult:
             return f"{link} {verb}; {only}"
 
         violations += grouped(
-            "collision", time, d <= clearance, d, clearance, message, leg=shape.leg, worst="min"
+            "collision",
+            time,
+            d < clearance if shape.leg == "body" else d <= clearance,
+            d,
+            clearance,
+            message,
+            leg=shape.leg,
+            worst="min",
         )
 
     pairs = geom.self_pairs
