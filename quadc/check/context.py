@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from quadc.check.geometry import Placement, RobotGeometry, TerrainGeometry
+from quadc.check.geometry import Placement, RobotGeometry, Spheres, TerrainGeometry
 from quadc.check.statics import StaticsResult, solve_statics
 from quadc.limits import DEFAULT_THRESHOLDS, Thresholds
 from quadc.robot import LEGS, Kinematics, Robot
@@ -178,7 +178,7 @@ class CheckContext:
 
     def _gaps(self, centres: np.ndarray, radius: float) -> Gaps:
         geometry = self.terrain_geometry
-        points = centres.reshape(-1, 3)
+        points = Spheres.of(centres.reshape(-1, 3), radius)  # sorted once, for three sets
         support, box = geometry.support.nearest(points, radius, GAP_REACH)
         band = np.where(box >= 0, geometry.support.band[np.maximum(box, 0)], 0.0)
         loose = (box >= 0) & geometry.loose[np.maximum(box, 0)]

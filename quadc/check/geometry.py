@@ -45,6 +45,30 @@ COVER_SLACK = 0.01
 
 
 @dataclass(frozen=True, eq=False)
+class Spheres:
+    """Spheres sorted along x once, to be measured against several box sets.
+
+    Attributes:
+        xyz: centres (3, M), one row per coordinate, sorted by x [m].
+        radii: their radii (M,) [m].
+        order: ``order[i]`` is the index, in the caller's order, of sorted sphere i.
+    """
+
+    xyz: np.ndarray
+    radii: np.ndarray
+    order: np.ndarray
+
+    @classmethod
+    def of(cls, points: np.ndarray, radii: np.ndarray | float) -> Spheres:
+        """Spheres at ``points`` (M, 3) [m] with ``radii`` ((M,) or one for all) [m]."""
+        points = np.asarray(points, dtype=float).reshape(-1, 3)
+        m = points.shape[0]
+        radii = np.broadcast_to(np.asarray(radii, dtype=float), (m,))
+        order = np.argsort(points[:, 0], kind="stable")
+        return cls(np.ascontiguousarray(points[order].T), radii[order], order)
+
+
+@dataclass(frozen=True, eq=False)
 class BoxSet:
     """Boxes as arrays, for vectorised distance queries.
 
@@ -116,15 +140,12 @@ class BoxSet:
         )
         return outside + np.minimum(np.maximum(np.maximum(q[0], q[1]), q[2]), 0.0)
 
+    @staticmethod
     def _sorted(
-        self, points: np.ndarray, radii: np.ndarray | float
+        points: np.ndarray | Spheres, radii: np.ndarray | float
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Points as (3, M) rows sorted by x, their radii, and the sorting order."""
-        points = np.asarray(points, dtype=float).reshape(-1, 3)
-        m = points.shape[0]
-        radii = np.broadcast_to(np.asarray(radii, dtype=float), (m,))
-        order = np.argsort(points[:, 0], kind="stable")
-        return np.ascontiguousarray(points[order].T), radii[order], order
+        spheres = points if isinstance(points, Spheres) else Spheres.of(points, radii)
+        return spheres.xyz, spheres.radii, spheres.order
 
     def _windows(self, xs: np.ndarray, reach: float) -> list[tuple[int, int, int]]:
         """(box, first, stop) of the sorted points ``xs`` within ``reach`` of each box in x."""
@@ -135,12 +156,13 @@ class BoxSet:
         ]
 
     def signed_distance(
-        self, points: np.ndarray, radii: np.ndarray | float, reach: float
+        self, points: np.ndarray | Spheres, radii: np.ndarray | float, reach: float
     ) -> np.ndarray:
         """Signed distance of spheres to the union of the boxes (M,) [m].
 
         Args:
-            points: sphere centres (M, 3) [m].
+            points: sphere centres (M, 3) [m], or :class:`Spheres` sorted once for several
+                queries (``radii`` is then theirs and ignored).
             radii: sphere radii, (M,) or one for all [m].
             reach: distances up to this are exact [m]; beyond it the result may be ``inf``.
 
@@ -151,13 +173,18 @@ class BoxSet:
         return self._query(points, radii, reach, nearest=False)[0]
 
     def nearest(
-        self, points: np.ndarray, radii: np.ndarray | float, reach: float
+        self, points: np.ndarray | Spheres, radii: np.ndarray | float, reach: float
     ) -> tuple[np.ndarray, np.ndarray]:
         """:meth:`signed_distance`, and the index of the nearest box (M,), -1 when none."""
         return self._query(points, radii, reach, nearest=True)
 
     def _query(
-        self, points: np.ndarray, radii: np.ndarray | float, reach: float, *, nearest: bool
+        self,
+        points: np.ndarray | Spheres,
+        radii: np.ndarray | float,
+        reach: float,
+        *,
+        nearest: bool,
     ) -> tuple[np.ndarray, np.ndarray]:
         xyz, sorted_radii, order = self._sorted(points, radii)
         m = order.size
@@ -178,7 +205,7 @@ class BoxSet:
         return dist, index
 
     def near(
-        self, points: np.ndarray, radii: np.ndarray | float, cutoff: float
+        self, points: np.ndarray | Spheres, radii: np.ndarray | float, cutoff: float
     ) -> tuple[np.ndarray, np.ndarray]:
         """Every (sphere, box) pair closer than ``cutoff``.
 
@@ -258,14 +285,15 @@ class TerrainGeometry:
         )
 
     def solid_distance(
-        self, points: np.ndarray, radii: np.ndarray | float, reach: float
+        self, points: np.ndarray | Spheres, radii: np.ndarray | float, reach: float
     ) -> np.ndarray:
         """Signed distance of spheres to the solid terrain, stones included (M,) [m].
 
         Exact up to ``reach``; beyond it a value above ``reach`` (possibly ``inf``).
         """
-        columns = self.solid.signed_distance(points, radii, reach)
-        stones = self.stones.signed_distance(points, radii, reach)
+        spheres = points if isinstance(points, Spheres) else Spheres.of(points, radii)
+        columns = self.solid.signed_distance(spheres, radii, reach)
+        stones = self.stones.signed_distance(spheres, radii, reach)
         return np.minimum(columns, stones)
 
 
@@ -483,4 +511,12 @@ class RobotGeometry:
         return np.abs(rotation) @ s.half
 
 
-__all__ = ["COVER_SLACK", "BoxSet", "Placement", "RobotGeometry", "Shape", "TerrainGeometry"]
+__all__ = [
+    "COVER_SLACK",
+    "BoxSet",
+    "Placement",
+    "RobotGeometry",
+    "Shape",
+    "Spheres",
+    "TerrainGeometry",
+]
