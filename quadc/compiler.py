@@ -25,6 +25,7 @@ from quadc.gaits.transitions import (
     from_sprawling,
     resting_pose,
     switch_configuration,
+    switch_knees,
     to_sprawling,
 )
 from quadc.gaits.walking import walk_to
@@ -105,15 +106,33 @@ def initial_stance(robot: Robot, terrain: Terrain, mission: Mission) -> Stance:
     return stance
 
 
-def _front_switch_rule(b: GaitBuilder, terrain: Terrain):
-    """Before a front foot steps onto stairs or a slope, switch the whole robot (§III)."""
+def _switch_rule(b: GaitBuilder, terrain: Terrain):
+    """Before a foot nears stairs or a slope, bend its knees the way they call for (§III).
+
+    A front foot within a thigh's length of stairs or a slope switches the front legs; the
+    hind legs switch with them — the whole robot changes configuration, as in the paper — when
+    the ground from the hind feet to there is level and free of edges; otherwise (a doorsill
+    still under the hind legs, say) they switch when they themselves come near.
+    """
 
     def rule(leg: int, target_x: float, where: str) -> None:
-        if LEGS[leg][1] != "F":
+        lookahead = b.robot.legs[LEGS[leg]].thigh
+        wanted = switch_for(terrain, target_x, lookahead=lookahead)
+        if wanted is None:
             return
-        wanted = switch_for(terrain, target_x)
-        if wanted is not None and b.stance.configuration != wanted.value:
-            switch_configuration(b, wanted, where)
+        front = LEGS[leg][1] == "F"
+        pair = [0, 1] if front else [2, 3]
+        knees = b.stance.knees.copy()
+        desired = np.array([int(k) for k in wanted.knees])
+        knees[pair] = desired[pair]
+        if front:
+            # A hind knee overhangs up to a thigh's length behind its foot.
+            start = float(b.stance.feet[2:, 0].min()) - lookahead
+            edges = [e for e in terrain.edges if start < e.x < target_x]
+            if not edges:
+                knees[[2, 3]] = desired[[2, 3]]
+        if not np.array_equal(knees, b.stance.knees):
+            switch_knees(b, knees, where)
 
     return rule
 
@@ -123,7 +142,7 @@ def build_pieces(mission: Mission, terrain: Terrain, robot: Robot, plan: Plan) -
     b = GaitBuilder(
         robot, terrain, initial_stance(robot, terrain, mission), mission.limits.stability_margin
     )
-    rule = _front_switch_rule(b, terrain)
+    rule = _switch_rule(b, terrain)
     for action in plan.actions:
         where = f"x = {b.stance.base[0]:.3f} m"
         if action.kind == "walk":

@@ -117,17 +117,19 @@ def walk_params(terrain: Terrain, x: float) -> WalkParams:
     return WalkParams(stride=stride, max_step=max_step, clearance=clearance, gait=gait)
 
 
-def switch_for(terrain: Terrain, target_x: float) -> Configuration | None:
+def switch_for(terrain: Terrain, target_x: float, lookahead: float = 0.0) -> Configuration | None:
     """The whole-robot configuration a front foot landing at ``target_x`` calls for, if any.
 
-    Stairs or slopes going up: backward_standing; going down: forward_standing.
+    Stairs or slopes going up: backward_standing; going down: forward_standing. ``lookahead``
+    also counts stairs and slopes that start that far ahead of the foot: a knee bent the wrong
+    way overhangs the first riser by up to a thigh's length before the foot reaches it.
     """
-    index = int(terrain.segment_at([target_x])[0])
-    if index < 0:
-        return None
-    seg = terrain.placed[index].segment
-    if isinstance(seg, Stairs | Slope):
-        return Configuration.BACKWARD if seg.level_change > 0 else Configuration.FORWARD
+    for placed in terrain.placed:
+        seg = placed.segment
+        if not isinstance(seg, Stairs | Slope):
+            continue
+        if placed.x0 - lookahead <= target_x < placed.x1:
+            return Configuration.BACKWARD if seg.level_change > 0 else Configuration.FORWARD
     return None
 
 

@@ -240,10 +240,7 @@ class GaitBuilder:
         for _ in range(8):
             try:
                 com_xy = inset_point(feet_xy, target, want)
-                base = self._base_for_com(com_xy, base_z, pitch)
-                base[2] = self.fit_height(base, pitch, self.stance.feet)
-                if landing is not None:
-                    base[2] = self.fit_height(base, pitch, landing)
+                base = self._base_for_com(com_xy, base_z, pitch, landing)
                 trial = Stance(
                     base,
                     pitch,
@@ -298,12 +295,21 @@ class GaitBuilder:
             z -= excess + 1e-4
         return z
 
-    def _base_for_com(self, com_xy: np.ndarray, base_z: float, pitch: float) -> np.ndarray:
-        """Base position (3,) whose CoM projects onto ``com_xy`` with the feet planted."""
+    def _base_for_com(
+        self, com_xy: np.ndarray, base_z: float, pitch: float, landing: np.ndarray | None = None
+    ) -> np.ndarray:
+        """Base position (3,) whose CoM projects onto ``com_xy`` with the feet planted.
+
+        The height is Rule 2's ``base_z``, lowered at every step as far as the planted feet (and
+        the ``landing`` ones) need to stay within the span limit.
+        """
         base = np.array([self.stance.base[0], self.stance.base[1], base_z])
         quat = pitch_quat(np.array([pitch]))[0]
         rot = quat_to_matrix(quat[None])[0]
         for _ in range(30):
+            base[2] = self.fit_height(np.array([base[0], base[1], base_z]), pitch, self.stance.feet)
+            if landing is not None:
+                base[2] = min(base[2], self.fit_height(base, pitch, landing))
             feet_in_base = (self.stance.feet - base) @ rot
             joints = solve_legs(self.robot, feet_in_base, self.stance.knees)[0]
             kin = self.robot.kinematics(base[None], quat[None], joints[None])

@@ -29,16 +29,20 @@ from quadc.configurations import (
     resting_height,
     stance_height,
 )
+from quadc.exceptions import JointLimitError, UnreachableError
 from quadc.gaits.builder import GaitBuilder, GaitError
 from quadc.gaits.motion import FeetMove, JointMove, Piece, Stance
-from quadc.ik import Knee, knee_flip, leg_ik
-from quadc.robot import LEGS, quat_to_matrix
+from quadc.ik import Knee, check_leg_limits, knee_flip, leg_ik
+from quadc.robot import LEGS, pitch_quat, quat_to_matrix
 
 #: The order legs move in static gaits and switches: each hind leg before the front leg of
 #: its side, which keeps the support triangles large (the "lateral sequence" crawl).
 LEG_ORDER = (2, 0, 3, 1)  # LH, LF, RH, RF
-#: Foot lift before a flip [m].
-FLIP_LIFT = 0.06
+#: Foot lifts tried before a flip, as a fraction of the hip's height over the foot [-]: low
+#: first; high when a low sweep would cut through a step or the sill.
+FLIP_LIFTS = (0.15, 0.45, 0.7)
+#: Clearance of a flipping leg's links over the terrain [m].
+LEG_CLEARANCE = 0.02
 #: Hip-foot span at which the knee is flipped [m] (5/6 of the 0.6 m leg).
 FLIP_SPAN_FRACTION = 5 / 6
 #: Candidate flip directions, degrees from straight down, tried in order [deg].
@@ -52,14 +56,27 @@ def configuration_of(knees: np.ndarray) -> str:
     return mammal_configuration(Knee(int(knees[0])), Knee(int(knees[2]))).value
 
 
-def _flip_joints(b: GaitBuilder, stance: Stance, leg: int, angle: float, knee: int) -> np.ndarray:
-    """Leg joints (3,) with the HAA kept, the hip–foot line ``angle`` from down, given knee."""
+def _flip_joints(
+    b: GaitBuilder, stance: Stance, leg: int, angle: float, knee: int, span: float | None = None
+) -> np.ndarray:
+    """Leg joints (3,) with the HAA kept, the hip–foot line ``angle`` from down, the given knee
+    and ``span`` (default: the flip span)."""
     geo = b.robot.legs[LEGS[leg]]
     q = stance.solve(b.robot)[3 * leg : 3 * leg + 3]
-    span = FLIP_SPAN_FRACTION * (geo.thigh + geo.shank)
+    if span is None:
+        span = FLIP_SPAN_FRACTION * (geo.thigh + geo.shank)
     kfe = knee * math.acos((span**2 - geo.thigh**2 - geo.shank**2) / (2 * geo.thigh * geo.shank))
     gamma = math.atan2(geo.shank * math.sin(kfe), geo.thigh + geo.shank * math.cos(kfe))
     return np.array([q[0], angle - gamma, kfe])
+
+
+def _leg_angle_span(b: GaitBuilder, leg: int, joints: np.ndarray) -> tuple[float, float]:
+    """Direction from down [rad] and span [m] of a leg's hip–foot line in its plane."""
+    geo = b.robot.legs[LEGS[leg]]
+    q2, q3 = float(joints[1]), float(joints[2])
+    gamma = math.atan2(geo.shank * math.sin(q3), geo.thigh + geo.shank * math.cos(q3))
+    span = math.hypot(geo.thigh + geo.shank * math.cos(q3), geo.shank * math.sin(q3))
+    return q2 + gamma, span
 
 
 def _ray_clear(b: GaitBuilder, stance: Stance, leg: int, angle: float) -> bool:
@@ -79,77 +96,127 @@ def _ray_clear(b: GaitBuilder, stance: Stance, leg: int, angle: float) -> bool:
     return bool((points[:, 2] - reach > top).all())
 
 
+def leg_clearance(b: GaitBuilder, piece: Piece, leg: int) -> float:
+    """Smallest height of a leg's thigh, shank and foot over the terrain's top along a piece [m].
+
+    Link axes are sampled from hip to knee to foot, each point allowed its link's radius.
+    """
+    sigma = np.linspace(0.0, 1.0, 25)
+    points = piece.evaluate(b.robot, sigma)
+    kin = b.robot.kinematics(points.base, pitch_quat(points.pitch), points.joints)
+    name = LEGS[leg]
+    hip = kin.positions[f"{name}_THIGH"]
+    knee = kin.positions[f"{name}_SHANK"]
+    foot = kin.positions[f"{name}_FOOT"]
+    s = np.linspace(0.0, 1.0, 9)[None, :, None]
+    samples = np.concatenate([hip[:, None] + s * (knee - hip)[:, None],
+                              knee[:, None] + s * (foot - knee)[:, None]], axis=1)
+    flat = samples.reshape(-1, 3)
+    top = b.terrain.top(flat[:, 0])
+    radius = max(b.robot.foot_radius, 0.03)
+    return float((flat[:, 2] - radius - top).min())
+
+
 def flip_pieces(b: GaitBuilder, stance: Stance, leg: int, where: str) -> list[Piece]:
-    """Pieces that invert one leg's knee in place, starting from ``stance``."""
+    """Pieces that invert one leg's knee in place, starting from ``stance``.
+
+    The foot lifts, the leg swings out to a flip direction whose straight leg is clear of the
+    terrain, the knee inverts by Eq. (1), and the foot returns. Low lifts and flat flip angles
+    are tried first; each candidate's whole sweep is held against the terrain.
+    """
+    geo = b.robot.legs[LEGS[leg]]
+    height = float(stance.base[2] - stance.feet[leg, 2])
+    for fraction in FLIP_LIFTS:
+        for deg in FLIP_ANGLES_DEG:
+            angle = -geo.end * math.radians(deg)  # front legs forward, hind legs backward
+            try:
+                pieces = _flip_candidate(b, stance, leg, angle, fraction * height, where)
+            except (UnreachableError, JointLimitError, GaitError):
+                continue
+            if pieces is not None:
+                return pieces
+    raise GaitError(where, f"{LEGS[leg]} has no room to flip its knee: every sweep of the leg "
+                    "meets the terrain")
+
+
+def _flip_candidate(
+    b: GaitBuilder, stance: Stance, leg: int, angle: float, lift: float, where: str
+) -> list[Piece] | None:
+    """The flip's pieces for one direction and lift, or None if they are not clear."""
     geo = b.robot.legs[LEGS[leg]]
     old = int(stance.knees[leg])
+    start_q = _flip_joints(b, stance, leg, angle, old)
+    end_q2, _ = knee_flip(start_q[1], start_q[2])
+    if max(abs(start_q[1]), abs(float(end_q2))) > geo.upper[1] - 1e-9:
+        return None
+    if not _ray_clear(b, stance, leg, angle):
+        return None
     new_knees = stance.knees.copy()
     new_knees[leg] = -old
-    outward = -geo.end  # front legs flip forward (negative HFE), hind legs backward
-    angle = None
-    for deg in FLIP_ANGLES_DEG:
-        trial = outward * math.radians(deg)
-        start_q = _flip_joints(b, stance, leg, trial, old)
-        end_q2, end_q3 = knee_flip(start_q[1], start_q[2])
-        if max(abs(start_q[1]), abs(float(end_q2))) > geo.upper[1] - 1e-9:
-            continue
-        if _ray_clear(b, stance, leg, trial):
-            angle = trial
-            break
-    if angle is None:
-        raise GaitError(
-            where,
-            f"{LEGS[leg]} has no room to flip its knee: the straight leg "
-            "meets the terrain in every direction it could point",
-        )
     foot = stance.feet[leg]
-    lifted = foot + np.array([0.0, 0.0, FLIP_LIFT])
+    lifted = foot + np.array([0.0, 0.0, lift])
     unload = stance.contacts.copy()
     unload[leg] = False
     label = {"gait": "transition", "configuration": "switching"}
-    up = FeetMove(stance, {leg: (lifted, FLIP_LIFT / 3, -FLIP_LIFT / 3)}, contacts=unload, **label)
+    up = FeetMove(stance, {leg: (lifted, lift / 3, -lift / 3)}, contacts=unload, **label)
     pieces: list[Piece] = [up]
     q_up = up.end.solve(b.robot)
-    q_a = q_up.copy()
-    q_a[3 * leg : 3 * leg + 3] = _flip_joints(b, up.end, leg, angle, old)
-    q_b = q_a.copy()
-    q_b[3 * leg + 1], q_b[3 * leg + 2] = (
-        float(v) for v in knee_flip(q_a[3 * leg + 1], q_a[3 * leg + 2])
-    )
     rot = quat_to_matrix(stance.quat[None])[0]
     lifted_in_hip = (lifted - stance.base) @ rot - geo.hip_in_base
-    q_c = q_up.copy()
-    q_c[3 * leg : 3 * leg + 3] = leg_ik(geo, lifted_in_hip, Knee(-old), context=where)[0]
+    q_down_new = q_up.copy()
+    q_down_new[3 * leg : 3 * leg + 3] = leg_ik(geo, lifted_in_hip, Knee(-old), context=where)[0]
+    _, folded = _leg_angle_span(b, leg, q_up[3 * leg : 3 * leg + 3])
+    # Folded, the knee's half-angle γ adds to the thigh's angle: keep it inside the HFE range.
+    room = geo.upper[1] - math.radians(3.0) - abs(angle)
+    if room <= 0:
+        return None
+    least = 2 * geo.thigh * math.cos(min(room, math.radians(89.0)))
+    folded = max(folded, least)
+    waypoints = []
+    # Rotate folded (the foot circles close to the hip), extend along the clear ray, flip by
+    # Eq. (1), retract along the ray with the new knee, rotate back folded.
+    for knee, span in ((old, folded), (old, None)):
+        q = q_up.copy()
+        q[3 * leg : 3 * leg + 3] = _flip_joints(b, up.end, leg, angle, knee, span)
+        waypoints.append((q, stance.knees))
+    q_flip = waypoints[-1][0].copy()
+    flipped = knee_flip(q_flip[3 * leg + 1], q_flip[3 * leg + 2])  # Eq. (1)
+    q_flip[3 * leg + 1], q_flip[3 * leg + 2] = float(flipped[0]), float(flipped[1])
+    waypoints.append((q_flip, new_knees))
+    q_back = q_up.copy()
+    q_back[3 * leg : 3 * leg + 3] = _flip_joints(b, up.end, leg, angle, -old, folded)
+    waypoints.append((q_back, new_knees))
+    waypoints.append((q_down_new, new_knees))
     current = up.end
-    feet_now = current.feet
-    for target, knees in ((q_a, stance.knees), (q_b, new_knees), (q_c, new_knees)):
+    for target, knees in waypoints:
+        check_leg_limits(geo, target[3 * leg : 3 * leg + 3], context=where)
         kin = b.robot.kinematics(current.base[None], current.quat[None], target[None])
-        feet_now = kin.feet()[0]
-        move = JointMove(
-            current, target, feet_now, knees, start_joints=current.solve(b.robot), **label
-        )
+        move = JointMove(current, target, kin.feet()[0], knees,
+                         start_joints=current.solve(b.robot), **label)
+        if leg_clearance(b, move, leg) < LEG_CLEARANCE:
+            return None
         pieces.append(move)
         current = move.end
-    current = current.with_(
-        feet=np.where(np.arange(4)[:, None] == leg, lifted, current.feet), joints=q_c
-    )
-    down = FeetMove(
-        current,
-        {leg: (foot, -FLIP_LIFT / 3, FLIP_LIFT / 3)},
-        knees=new_knees,
-        contacts=stance.contacts,
-        **label,
-    )
+    q_c = q_down_new
+    current = current.with_(feet=np.where(np.arange(4)[:, None] == leg, lifted, current.feet),
+                            joints=q_c)
+    down = FeetMove(current, {leg: (foot, -lift / 3, lift / 3)}, knees=new_knees,
+                    contacts=stance.contacts, **label)
     pieces.append(down)
     return pieces
 
 
 def switch_configuration(b: GaitBuilder, target: Configuration, where: str) -> None:
     """Switch within the mammal configurations, one leg at a time (Fig. 8)."""
-    wanted = np.array([int(k) for k in target.knees])
+    switch_knees(b, np.array([int(k) for k in target.knees]), where)
+
+
+def switch_knees(b: GaitBuilder, wanted: np.ndarray, where: str) -> None:
+    """Flip, one leg at a time, every knee that differs from ``wanted`` (4,)."""
     if np.array_equal(b.stance.knees, wanted):
         return
-    b.events.append((float(b.stance.base[0]), f"switch to {target.value}"))
+    target = configuration_of(wanted)
+    b.events.append((float(b.stance.base[0]), f"switch to {target}"))
     for leg in LEG_ORDER:
         if b.stance.knees[leg] == wanted[leg]:
             continue
@@ -164,13 +231,9 @@ def switch_configuration(b: GaitBuilder, target: Configuration, where: str) -> N
             gait="transition",
             where=where,
         )
-        b.stance = b.stance.with_(configuration=_label(b.stance.knees, target))
-    b.stance = b.stance.with_(configuration=target.value)
-
-
-def _label(knees: np.ndarray, target: Configuration) -> str:
-    done = np.array_equal(knees, [int(k) for k in target.knees])
-    return target.value if done else "switching"
+        done = np.array_equal(b.stance.knees, wanted)
+        b.stance = b.stance.with_(configuration=target if done else "switching")
+    b.stance = b.stance.with_(configuration=target)
 
 
 def flip_leg(b: GaitBuilder, leg: int, where: str) -> None:
@@ -278,7 +341,9 @@ __all__ = [
     "flip_leg",
     "flip_pieces",
     "from_sprawling",
+    "leg_clearance",
     "resting_pose",
     "switch_configuration",
+    "switch_knees",
     "to_sprawling",
 ]
