@@ -147,6 +147,15 @@ def make_plan(mission: Mission, terrain: Terrain, robot: Robot) -> Plan:
         if z1 <= x or z0 >= goal:
             continue
         enter, leave = z0 - sprawl_offset, z1 + sprawl_offset
+        # The switch to outward_standing bends the hind knees backward, a thigh's length behind
+        # the hind feet, which stand a hip's offset behind the body: keep them clear of the last
+        # edge before the stones if the flat allows — the sprawled front feet may then reach
+        # onto the case, but the body, lowered onto its wheels, must not overhang it.
+        behind = [e.x for e in terrain.edges if e.x < z0 - 1e-9]
+        if behind:
+            clear = behind[-1] + hip_x + 2 * leg.thigh
+            latest = z0 - robot.body_size[0] / 2 - SPRAWL_MARGIN
+            enter = max(enter, min(clear, latest))
         if configuration is not Configuration.SPRAWLING:
             if enter > x:
                 plan.actions.append(Action("walk", enter))

@@ -6,7 +6,11 @@ thighs, shanks — must stay farther than :attr:`~quadc.limits.Thresholds.cleara
 touching counts) from the solid terrain (sand at its unloaded rim, the laid stones), and the
 body and its wheels must not come closer than it at other times; merely touching is the
 contact check's business there, which knows lift-off and touch-down (the sample where the
-wheels leave the ground). Legs must stay farther than the clearance from each other and from
+wheels leave the ground). While sprawling, a shank may also touch a laid stone: crawling puts
+the feet down on the case floor among stones whose layout nobody planning the motion can know
+(DESIGN §3), and a loose stone against a lower leg is what the paper's robot met too (§V-B);
+the same holds while switching to or from sprawling, when the feet step onto the case. The
+case floor and walls stay forbidden. Legs must stay farther than the clearance from each other and from
 the body; shapes on the same body or on a parent and its child (a thigh and its shank, a hip
 and the body) are not compared, since their joint holds them together.
 
@@ -359,9 +363,12 @@ def check(ctx: CheckContext) -> CheckResult:
     terrain = _Terrain(ctx, cutoff)
     violations: list[Violation] = []
 
+    sprawling = np.isin(ctx.trajectory.configuration, ("sprawling", "switching"))
     for g in np.concatenate([terrain.legs, terrain.body]).tolist():
         shape = geom.shapes[g]
         d = terrain.distance[:, g]
+        if shape.link.endswith("_SHANK"):
+            d = np.where(sprawling & terrain.stone[:, g], np.inf, d)
 
         def message(
             k: int, g: int = g, d: np.ndarray = d, link: str = shape.link, leg: str = shape.leg

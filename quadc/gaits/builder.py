@@ -12,7 +12,7 @@ over the support triangle of the three other feet at every point of that motion.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 
 import numpy as np
@@ -39,6 +39,14 @@ _PROBE = np.linspace(0.0, 1.0, 17)
 _VALIDATE = np.linspace(0.0, 1.0, 65)
 
 
+#: Least gap the planner leaves between a thigh or shank and the terrain [m].
+LEG_TERRAIN_CLEARANCE = 0.0005
+#: Radii of the thigh and shank collision cylinders (robot/README.md) [m], as the planner
+#: approximates them by their axes.
+THIGH_RADIUS = 0.02
+SHANK_RADIUS = 0.018
+
+
 class GaitError(InfeasibleError):
     """The gait cannot go on: it names where (x) and why."""
 
@@ -46,6 +54,10 @@ class GaitError(InfeasibleError):
         self.where = where
         self.problem = problem
         super().__init__(f"{where}: {problem}")
+
+
+class LegTerrainError(GaitError):
+    """A leg other than its foot would meet the terrain."""
 
 
 @dataclass(frozen=True)
@@ -88,12 +100,13 @@ class GaitBuilder:
     def foot_on_ground(self, leg: int, x: float) -> np.ndarray:
         """Foot centre standing on the support surface at x (3,) [m].
 
-        On a slope the sphere touches the surface one radius along its normal, so its centre is
-        r / cos(angle) above the surface at its own x.
+        The sphere rests where it first touches the profile under it: z = max over its width of
+        height(x + u) + sqrt(r² - u²) — r / cos(angle) on a slope, and exact at a kink.
         """
-        z = float(self.terrain.height(np.array([x]))[0])
-        angle = float(self.terrain.slope_angle(np.array([x]))[0])
-        return np.array([x, self.foot_y(leg), z + self.robot.foot_radius / np.cos(angle)])
+        r = self.robot.foot_radius
+        u = np.linspace(-r, r, 81)
+        z = float((self.terrain.height(x + u) + np.sqrt(np.maximum(r * r - u * u, 0.0))).max())
+        return np.array([x, self.foot_y(leg), z])
 
     def safe_foot(self, leg: int, desired_x: float, where: str) -> np.ndarray:
         """Foot centre on the safe foothold nearest ``desired_x`` (edges and holes avoided)."""
@@ -110,15 +123,65 @@ class GaitBuilder:
 
     # -- pieces -----------------------------------------------------------------------------
     def add(self, piece: Piece, where: str = "") -> Piece:
-        """Append a piece after checking it is inside the legs' reach and joint limits."""
-        try:
-            piece.evaluate(self.robot, _VALIDATE)
-        except (UnreachableError, JointLimitError) as err:
-            x = float(piece.start.base[0])
-            raise GaitError(where or f"x = {x:.3f} m ({piece.gait})", str(err)) from err
+        """Append a piece after checking its reach, joint limits and legs' terrain clearance."""
+        self.validate(piece, where)
         self.pieces.append(piece)
         self.stance = piece.end
         return piece
+
+    def validate(self, piece: Piece, where: str = "") -> None:
+        """Raise GaitError unless a piece stays in reach, in the joint limits and clear of the
+        terrain with every thigh and shank."""
+        x = float(piece.start.base[0])
+        where = where or f"x = {x:.3f} m ({piece.gait})"
+        try:
+            piece.evaluate(self.robot, _VALIDATE)
+        except (UnreachableError, JointLimitError) as err:
+            raise GaitError(where, str(err)) from err
+        clearance = self.leg_clearance(piece, range(4))
+        if clearance < LEG_TERRAIN_CLEARANCE:
+            raise LegTerrainError(
+                where, f"a thigh or shank comes within {clearance * 1000:.1f} mm of the terrain"
+            )
+
+    def leg_clearance(self, piece: Piece, legs: Iterable[int]) -> float:
+        """Smallest gap between the legs' thighs and shanks and the terrain along a piece [m].
+
+        Link axes are sampled from the hip to the knee and on to where the shank's cylinder
+        ends above the foot, each point allowed its link's radius. The terrain is its top
+        (sand's rim, the largest stone), except for shanks while sprawling or switching to or
+        from it, which may meet a loose stone (the checker allows it; DESIGN §3): for them only
+        the case floor counts.
+        """
+        sigma = np.linspace(0.0, 1.0, 25)
+        points = piece.evaluate(self.robot, sigma)
+        kin = self.robot.kinematics(points.base, pitch_quat(points.pitch), points.joints)
+        sprawled = piece.configuration in ("sprawling", "switching")
+        shank_surface = self.terrain.height if sprawled else self.terrain.top
+        worst = np.inf
+        s = np.linspace(0.0, 1.0, 7)[None, :, None]
+        shank_end = 1.0 - self.robot.foot_radius / self.robot.legs["LF"].shank
+        for leg in legs:
+            name = LEGS[leg]
+            hip = kin.positions[f"{name}_THIGH"]
+            knee = kin.positions[f"{name}_SHANK"]
+            foot = kin.positions[f"{name}_FOOT"]
+            thigh = hip[:, None] + s * (knee - hip)[:, None]
+            shank = knee[:, None] + s * shank_end * (foot - knee)[:, None]
+            for samples, radius, surface in (
+                (thigh, THIGH_RADIUS, self.terrain.top),
+                (shank, SHANK_RADIUS, shank_surface),
+            ):
+                flat = samples.reshape(-1, 3)
+                # The highest terrain across the link's width: a wall beside it counts.
+                under = np.maximum.reduce(
+                    [
+                        surface(flat[:, 0] + du)
+                        for du in (-radius, -radius / 2, 0.0, radius / 2, radius)
+                    ]
+                )
+                worst = min(worst, float((flat[:, 2] - radius - under).min()))
+        return worst
 
     def com_along(self, piece: Piece, sigma: np.ndarray = _PROBE) -> np.ndarray:
         """CoM (M, 3) of the robot along a piece."""
@@ -260,9 +323,11 @@ class GaitBuilder:
                     where, f"no body position over the support feet reaches: {err}"
                 ) from err
             if worst >= self.margin - 1e-9:
-                self.add(shift)
-                for p in pieces:
-                    self.add(p)
+                for p in (shift, *pieces):
+                    self.validate(p, where)
+                for p in (shift, *pieces):
+                    self.pieces.append(p)
+                    self.stance = p.end
                 return
             want += self.margin - worst + 0.002
         raise GaitError(
@@ -328,15 +393,21 @@ class GaitBuilder:
         gait: str,
         clearance: float = SWING_CLEARANCE,
         where: str = "",
+        configuration: str | None = None,
     ) -> FeetMove:
         """A swing of one foot to ``target`` that clears the terrain by ``clearance``."""
         start = stance.feet[leg]
         top_start = max(float(start[2]), float(target[2]))
         lift = clearance + 0.02 + max(0.0, top_start - float(start[2]))
         land = clearance + 0.02 + max(0.0, top_start - float(target[2]))
-        for _ in range(12):
-            piece = FeetMove(stance, {leg: (target, lift, land)}, gait=gait)
-            if self.clearance_of(piece, clearance) <= 0.0:
+        for _ in range(16):
+            piece = FeetMove(
+                stance, {leg: (target, lift, land)}, gait=gait, configuration=configuration
+            )
+            if (
+                self.clearance_of(piece, clearance) <= 0.0
+                and self.leg_clearance(piece, [leg]) >= LEG_TERRAIN_CLEARANCE
+            ):
                 return piece
             lift += 0.03
             land += 0.03
@@ -362,4 +433,11 @@ class GaitBuilder:
         return self.add(piece)
 
 
-__all__ = ["PLAN_MARGIN_EXTRA", "SWING_CLEARANCE", "Balance", "GaitBuilder", "GaitError"]
+__all__ = [
+    "PLAN_MARGIN_EXTRA",
+    "SWING_CLEARANCE",
+    "Balance",
+    "GaitBuilder",
+    "GaitError",
+    "LegTerrainError",
+]

@@ -33,7 +33,7 @@ from quadc.exceptions import JointLimitError, UnreachableError
 from quadc.gaits.builder import GaitBuilder, GaitError
 from quadc.gaits.motion import FeetMove, JointMove, Piece, Stance
 from quadc.ik import Knee, check_leg_limits, knee_flip, leg_ik
-from quadc.robot import LEGS, pitch_quat, quat_to_matrix
+from quadc.robot import LEGS, quat_to_matrix
 
 #: The order legs move in static gaits and switches: each hind leg before the front leg of
 #: its side, which keeps the support triangles large (the "lateral sequence" crawl).
@@ -96,27 +96,6 @@ def _ray_clear(b: GaitBuilder, stance: Stance, leg: int, angle: float) -> bool:
     return bool((points[:, 2] - reach > top).all())
 
 
-def leg_clearance(b: GaitBuilder, piece: Piece, leg: int) -> float:
-    """Smallest height of a leg's thigh, shank and foot over the terrain's top along a piece [m].
-
-    Link axes are sampled from hip to knee to foot, each point allowed its link's radius.
-    """
-    sigma = np.linspace(0.0, 1.0, 25)
-    points = piece.evaluate(b.robot, sigma)
-    kin = b.robot.kinematics(points.base, pitch_quat(points.pitch), points.joints)
-    name = LEGS[leg]
-    hip = kin.positions[f"{name}_THIGH"]
-    knee = kin.positions[f"{name}_SHANK"]
-    foot = kin.positions[f"{name}_FOOT"]
-    s = np.linspace(0.0, 1.0, 9)[None, :, None]
-    samples = np.concatenate([hip[:, None] + s * (knee - hip)[:, None],
-                              knee[:, None] + s * (foot - knee)[:, None]], axis=1)
-    flat = samples.reshape(-1, 3)
-    top = b.terrain.top(flat[:, 0])
-    radius = max(b.robot.foot_radius, 0.03)
-    return float((flat[:, 2] - radius - top).min())
-
-
 def flip_pieces(b: GaitBuilder, stance: Stance, leg: int, where: str) -> list[Piece]:
     """Pieces that invert one leg's knee in place, starting from ``stance``.
 
@@ -135,8 +114,9 @@ def flip_pieces(b: GaitBuilder, stance: Stance, leg: int, where: str) -> list[Pi
                 continue
             if pieces is not None:
                 return pieces
-    raise GaitError(where, f"{LEGS[leg]} has no room to flip its knee: every sweep of the leg "
-                    "meets the terrain")
+    raise GaitError(
+        where, f"{LEGS[leg]} has no room to flip its knee: every sweep of the leg meets the terrain"
+    )
 
 
 def _flip_candidate(
@@ -191,17 +171,24 @@ def _flip_candidate(
     for target, knees in waypoints:
         check_leg_limits(geo, target[3 * leg : 3 * leg + 3], context=where)
         kin = b.robot.kinematics(current.base[None], current.quat[None], target[None])
-        move = JointMove(current, target, kin.feet()[0], knees,
-                         start_joints=current.solve(b.robot), **label)
-        if leg_clearance(b, move, leg) < LEG_CLEARANCE:
+        move = JointMove(
+            current, target, kin.feet()[0], knees, start_joints=current.solve(b.robot), **label
+        )
+        if b.leg_clearance(move, [leg]) < LEG_CLEARANCE:
             return None
         pieces.append(move)
         current = move.end
     q_c = q_down_new
-    current = current.with_(feet=np.where(np.arange(4)[:, None] == leg, lifted, current.feet),
-                            joints=q_c)
-    down = FeetMove(current, {leg: (foot, -lift / 3, lift / 3)}, knees=new_knees,
-                    contacts=stance.contacts, **label)
+    current = current.with_(
+        feet=np.where(np.arange(4)[:, None] == leg, lifted, current.feet), joints=q_c
+    )
+    down = FeetMove(
+        current,
+        {leg: (foot, -lift / 3, lift / 3)},
+        knees=new_knees,
+        contacts=stance.contacts,
+        **label,
+    )
     pieces.append(down)
     return pieces
 
@@ -259,8 +246,8 @@ def _step_feet(b: GaitBuilder, targets: np.ndarray, where: str, configuration: s
         b.shift_for(
             [leg],
             lambda s, leg=leg, target=target: [
-                _labelled(
-                    b.swing_piece(s, leg, target, gait="transition", where=where), configuration
+                b.swing_piece(
+                    s, leg, target, gait="transition", where=where, configuration=configuration
                 )
             ],
             base_z=b.stance.base[2],
@@ -271,16 +258,12 @@ def _step_feet(b: GaitBuilder, targets: np.ndarray, where: str, configuration: s
         )
 
 
-def _labelled(piece: Piece, configuration: str) -> Piece:
-    piece.configuration = configuration
-    return piece
-
-
 def to_sprawling(b: GaitBuilder, where: str) -> None:
     """outward_standing → sprawling: step the feet out, then lower the body onto the wheels."""
     if b.stance.configuration != Configuration.OUTWARD.value:
         raise GaitError(where, "sprawling is reached from outward_standing only (Fig. 7)")
     b.events.append((float(b.stance.base[0]), "switch to sprawling"))
+    b.stance = b.stance.with_(configuration="switching")
     x = float(b.stance.base[0])
     targets = b.stance.feet.copy()
     for leg in range(4):
@@ -341,7 +324,6 @@ __all__ = [
     "flip_leg",
     "flip_pieces",
     "from_sprawling",
-    "leg_clearance",
     "resting_pose",
     "switch_configuration",
     "switch_knees",

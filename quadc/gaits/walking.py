@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from quadc.gaits.builder import SWING_CLEARANCE, GaitBuilder, GaitError
+from quadc.gaits.builder import SWING_CLEARANCE, GaitBuilder, GaitError, LegTerrainError
 from quadc.gaits.climbing import body_pose, choose_foothold, foothold_intervals
 from quadc.gaits.transitions import LEG_ORDER, configuration_of, flip_leg
 from quadc.robot import LEGS
@@ -127,6 +127,11 @@ def _cycle_with_backtracking(
     raise first
 
 
+#: Shifts tried, in order, when a foothold would bring a thigh or shank against the terrain
+#: (a knee overhanging an edge just behind or ahead of the foot) [m].
+FOOTHOLD_NUDGES = (0.0, 0.04, -0.04, 0.08, -0.08, 0.12)
+
+
 def _step(
     b: GaitBuilder,
     leg: int,
@@ -140,9 +145,35 @@ def _step(
     current = float(b.stance.feet[leg, 0])
     desired = b.hip_x(leg, next_x)
     where = f"x = {current:.3f} m ({LEGS[leg]})"
-    target_x = choose_foothold(intervals, current, desired, params.max_step)
-    if target_x is None:
+    chosen = choose_foothold(intervals, current, desired, params.max_step)
+    if chosen is None:
         raise GaitError(where, f"no safe foothold within {params.max_step:.2f} m")
+    first: GaitError | None = None
+    for nudge in FOOTHOLD_NUDGES:
+        target_x = chosen + nudge
+        if nudge and not any(x0 <= target_x <= x1 for x0, x1 in intervals):
+            continue
+        if nudge and not current - 0.01 <= target_x <= current + params.max_step:
+            continue
+        try:
+            _step_to(b, leg, target_x, params, knee_rule, before_swing, where)
+            return
+        except LegTerrainError as err:
+            first = first or err
+    assert first is not None  # the un-nudged foothold was tried
+    raise first
+
+
+def _step_to(
+    b: GaitBuilder,
+    leg: int,
+    target_x: float,
+    params: WalkParams,
+    knee_rule: bool,
+    before_swing: callable | None,  # type: ignore[valid-type]
+    where: str,
+) -> None:
+    current = float(b.stance.feet[leg, 0])
     target = b.foot_on_ground(leg, target_x)
     if np.abs(target - b.stance.feet[leg]).max() < 1e-9:
         return
