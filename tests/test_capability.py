@@ -135,11 +135,11 @@ def _mission(*segments: str, extra: str = ""):
             "0.12 m",
         ),
         (
-            "type: stones, length: 1, height: 0.07, stone_size: 0.06",
+            "type: stones, length: 1, height: 0.07, stone_size: 0.09",
             "terrain.1 (stones)",
             "stone_size",
-            "0.06 m",
-            "0.0525 m",
+            "0.09 m",
+            "0.0825 m",
         ),
     ],
 )
