@@ -73,10 +73,36 @@ def print_json(document: Any) -> None:
     click.echo(json.dumps(document, indent=2, sort_keys=False, allow_nan=False))
 
 
+def print_violations(result: Any, title: str, shown: int = 50) -> None:
+    """Print a check report's violations as a table (the first ``shown``)."""
+    from rich.markup import escape
+    from rich.table import Table
+
+    from quadc.check.violation import UNITS
+
+    if not result.violations:
+        return
+    listing = Table(title=escape(title), title_justify="left")
+    for heading in ("kind", "time [s]", "leg/joint", "value", "limit", "message"):
+        listing.add_column(escape(heading), justify="left")
+    for v in result.violations[:shown]:
+        span = f"{v.time:.2f}" if v.samples == 1 else f"{v.time:.2f}–{v.time_end:.2f}"
+        unit = UNITS.get(v.kind, "")
+        listing.add_row(
+            v.kind,
+            span,
+            escape(v.joint or v.leg or ""),
+            f"{v.value:.4g} {unit}",
+            f"{v.limit:.4g} {unit}",
+            escape(v.message),
+        )
+    out.print(listing)
+    if len(result.violations) > shown:
+        out.print(f"... and {len(result.violations) - shown} more (see quadc check --json)")
+
+
 json_option = click.option("--json", "as_json", is_flag=True, help="Print one JSON document.")
-overwrite_option = click.option(
-    "--overwrite", is_flag=True, help="Replace existing output files."
-)
+overwrite_option = click.option("--overwrite", is_flag=True, help="Replace existing output files.")
 
 
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})
@@ -90,8 +116,13 @@ def main() -> None:
 
 
 @main.command()
-@click.option("--robot", "urdf", type=click.Path(dir_okay=False), default=None,
-              help="URDF to describe (default: the packaged THU-QUAD II).")
+@click.option(
+    "--robot",
+    "urdf",
+    type=click.Path(dir_okay=False),
+    default=None,
+    help="URDF to describe (default: the packaged THU-QUAD II).",
+)
 @json_option
 @library_errors
 def info(urdf: str | None, as_json: bool) -> None:
@@ -110,11 +141,14 @@ def info(urdf: str | None, as_json: bool) -> None:
 @click.option(
     "--to", "fmt", type=click.Choice(["csv", "mcap"]), required=True, help="Output format."
 )
+@click.option("-o", "--output", type=click.Path(dir_okay=False), required=True, help="Output file.")
 @click.option(
-    "-o", "--output", type=click.Path(dir_okay=False), required=True, help="Output file."
+    "--robot",
+    "urdf",
+    type=click.Path(dir_okay=False),
+    default=None,
+    help="URDF the table was made for (default: the packaged THU-QUAD II).",
 )
-@click.option("--robot", "urdf", type=click.Path(dir_okay=False), default=None,
-              help="URDF the table was made for (default: the packaged THU-QUAD II).")
 @overwrite_option
 @library_errors
 def export(table: str, fmt: str, output: str, urdf: str | None, overwrite: bool) -> None:
@@ -188,26 +222,55 @@ def validate(missions: tuple[str, ...]) -> None:
         for p in terrain.placed:
             seg = p.segment
             sizes = ", ".join(f"{f.name} {getattr(seg, f.name):g}" for f in seg.FIELDS)
-            table.add_row(str(seg.index), seg.type, str(seg.line), f"{p.x0:.3f}", f"{p.x1:.3f}",
-                          f"{p.z0:+.3f} → {p.z1:+.3f}", sizes)
+            table.add_row(
+                str(seg.index),
+                seg.type,
+                str(seg.line),
+                f"{p.x0:.3f}",
+                f"{p.x1:.3f}",
+                f"{p.z0:+.3f} → {p.z1:+.3f}",
+                sizes,
+            )
         out.print(table)
-        out.print(escape(f"{path}: ok, {len(terrain.segments)} segments over {terrain.end_x:g} m, "
-                  f"start x {terrain.start_x:g} m, goal x {terrain.goal_x:g} m"))
+        out.print(
+            escape(
+                f"{path}: ok, {len(terrain.segments)} segments over {terrain.end_x:g} m, "
+                f"start x {terrain.start_x:g} m, goal x {terrain.goal_x:g} m"
+            )
+        )
     if worst:
         raise click.exceptions.Exit(worst)
 
 
 @main.command("simulate")
 @click.argument("table", type=click.Path(dir_okay=False))
-@click.option("--mission", "mission_file", type=click.Path(dir_okay=False), required=True,
-              help="The mission the table was made for: its terrain, friction and goal.")
-@click.option("--seed", "seeds", type=click.IntRange(0, 2**63 - 1), multiple=True,
-              help="Lay the stones from this seed (repeatable). Default: the mission's layout "
-                   "and one other, since the gait must not depend on where the stones lie.")
-@click.option("--goal-x", type=float, default=None,
-              help="Body x the table must reach [m] (default: the mission's goal).")
-@click.option("--video", type=click.Path(dir_okay=False), default=None,
-              help="Render the first run offscreen to this MP4 (skipped if no renderer).")
+@click.option(
+    "--mission",
+    "mission_file",
+    type=click.Path(dir_okay=False),
+    required=True,
+    help="The mission the table was made for: its terrain, friction and goal.",
+)
+@click.option(
+    "--seed",
+    "seeds",
+    type=click.IntRange(0, 2**63 - 1),
+    multiple=True,
+    help="Lay the stones from this seed (repeatable). Default: the mission's layout "
+    "and one other, since the gait must not depend on where the stones lie.",
+)
+@click.option(
+    "--goal-x",
+    type=float,
+    default=None,
+    help="Body x the table must reach [m] (default: the mission's goal).",
+)
+@click.option(
+    "--video",
+    type=click.Path(dir_okay=False),
+    default=None,
+    help="Render the first run offscreen to this MP4 (skipped if no renderer).",
+)
 @overwrite_option
 @json_option
 @library_errors
@@ -251,18 +314,35 @@ def simulate_command(
     if not seeds and (other := alternate_seed(terrain)) is not None:
         layouts.append(other)
     reports = [
-        simulate(traj, terrain, robot, goal_x=goal_x, friction=mission.limits.friction,
-                 seed=seed, video=video if i == 0 else None)
+        simulate(
+            traj,
+            terrain,
+            robot,
+            goal_x=goal_x,
+            friction=mission.limits.friction,
+            seed=seed,
+            video=video if i == 0 else None,
+        )
         for i, seed in enumerate(layouts)
     ]
     ok = all(r.ok for r in reports)
     if as_json:
-        print_json({"ok": ok, "table": table, "mission": mission.name,
-                    "runs": [r.to_json() for r in reports]})
+        print_json(
+            {
+                "ok": ok,
+                "table": table,
+                "mission": mission.name,
+                "runs": [r.to_json() for r in reports],
+            }
+        )
     else:
         if traj.meta.mission != mission.name:
-            err.print(escape(f"note: the table is for mission {traj.meta.mission!r}, "
-                             f"simulated on {mission.name!r}"))
+            err.print(
+                escape(
+                    f"note: the table is for mission {traj.meta.mission!r}, "
+                    f"simulated on {mission.name!r}"
+                )
+            )
         result = Table(title=escape(f"simulate {table} on {mission.name}"), title_justify="left")
         result.add_column("")
         planned = stone_seeds(terrain)
@@ -297,8 +377,7 @@ def simulate_command(
                 err.print(escape(f"wrote {r.video}"))
     if not ok:
         failed = sum(not r.ok for r in reports)
-        raise Failed(f"simulation failed in {failed} of {len(reports)} runs" if not as_json
-                     else "")
+        raise Failed(f"simulation failed in {failed} of {len(reports)} runs" if not as_json else "")
 
 
 @main.command("check")
@@ -325,7 +404,6 @@ def check_command(table: str, mission_file: str, as_json: bool) -> None:
     from rich.table import Table
 
     from quadc.check import run_checks
-    from quadc.check.violation import UNITS
     from quadc.exceptions import InputError
     from quadc.mission import load_mission
     from quadc.robot import Robot
@@ -355,27 +433,7 @@ def check_command(table: str, mission_file: str, as_json: bool) -> None:
                     f"checked on {mission.name!r}"
                 )
             )
-        shown = 50
-        if result.violations:
-            listing = Table(
-                title=escape(f"check {table} on {mission.name}: violations"), title_justify="left"
-            )
-            for heading in ("kind", "time [s]", "leg/joint", "value", "limit", "message"):
-                listing.add_column(escape(heading), justify="left")
-            for v in result.violations[:shown]:
-                span = f"{v.time:.2f}" if v.samples == 1 else f"{v.time:.2f}–{v.time_end:.2f}"
-                unit = UNITS.get(v.kind, "")
-                listing.add_row(
-                    v.kind,
-                    span,
-                    escape(v.joint or v.leg or ""),
-                    f"{v.value:.4g} {unit}",
-                    f"{v.limit:.4g} {unit}",
-                    escape(v.message),
-                )
-            out.print(listing)
-            if len(result.violations) > shown:
-                out.print(f"... and {len(result.violations) - shown} more (see --json)")
+        print_violations(result, f"check {table} on {mission.name}: violations")
         summary = Table(title=escape(f"summary of {traj.n} samples"), title_justify="left")
         summary.add_column("figure")
         summary.add_column("value", justify="right")
@@ -391,6 +449,124 @@ def check_command(table: str, mission_file: str, as_json: bool) -> None:
     if not result.ok:
         kinds = ", ".join(f"{k} {n}" for k, n in result.summary["violations_by_kind"].items())
         raise Failed(f"check failed: {len(result.violations)} violations ({kinds})")
+
+
+@main.command("compile")
+@click.argument("mission_file", metavar="MISSION.yaml", type=click.Path(dir_okay=False))
+@click.option(
+    "-o",
+    "--out",
+    "out_dir",
+    type=click.Path(file_okay=False),
+    default="out",
+    show_default=True,
+    help="Folder for the tables (created if missing).",
+)
+@click.option(
+    "--rate",
+    type=click.IntRange(10, 1000),
+    default=None,
+    help="Sample rate [Hz] (default: the mission's rate_hz).",
+)
+@click.option(
+    "--format",
+    "formats",
+    default="csv,mcap",
+    show_default=True,
+    help="Comma-separated table formats: csv, mcap.",
+)
+@overwrite_option
+@library_errors
+def compile_command(
+    mission_file: str, out_dir: str, rate: int | None, formats: str, overwrite: bool
+) -> None:
+    """Compile MISSION.yaml into a checked joint-angle table.
+
+    Plans configurations and gaits by the paper's rules, solves the IK, times the motion, checks
+    it with the same checker as ``quadc check`` and writes OUT/<name>.csv and/or .mcap. An
+    infeasible table is not written (exit 1, with the violations).
+    """
+    from contextlib import nullcontext
+    from pathlib import Path
+
+    from quadc.compiler import compile_mission
+    from quadc.exceptions import InputError
+    from quadc.io.csv import write_csv
+    from quadc.io.files import refuse_existing
+    from quadc.io.mcap import write_mcap
+    from quadc.mission import load_mission
+
+    wanted = [f.strip().lower() for f in formats.split(",") if f.strip()]
+    unknown = sorted(set(wanted) - {"csv", "mcap"})
+    if not wanted or unknown:
+        raise InputError(
+            f"--format: {', '.join(unknown) or 'nothing'} is not a table format; "
+            "use csv, mcap or csv,mcap"
+        )
+    mission = load_mission(mission_file)
+    folder = Path(out_dir)
+    targets = {fmt: folder / f"{mission.name}.{fmt}" for fmt in dict.fromkeys(wanted)}
+    refuse_existing(targets.values(), overwrite)
+    busy = err.status(f"compiling {mission.name}") if err.is_terminal else nullcontext()
+    with busy:
+        compiled = compile_mission(mission, rate_hz=rate)
+    print_plan(compiled)
+    if not compiled.report.ok:
+        print_violations(compiled.report, f"{mission.name}: the compiled table fails its check")
+        raise Failed(f"{mission.name}: the table is infeasible; nothing was written")
+    folder.mkdir(parents=True, exist_ok=True)
+    for fmt, path in targets.items():
+        if fmt == "csv":
+            write_csv(compiled.trajectory, path, overwrite=overwrite)
+        else:
+            write_mcap(compiled.trajectory, compiled.robot, path, overwrite=overwrite)
+        err.print(f"wrote {path}")
+
+
+def print_plan(compiled: Any) -> None:
+    """Print what a compiled mission does: timeline, parameters, figures."""
+    from rich.markup import escape
+    from rich.table import Table
+
+    from quadc.summary import configuration_timeline
+
+    traj = compiled.trajectory
+    timeline = Table(
+        title=escape(f"{compiled.mission.name}: configuration timeline"), title_justify="left"
+    )
+    for heading in ("configuration", "t [s]", "body x [m]"):
+        timeline.add_column(escape(heading))
+    for run in configuration_timeline(traj):
+        timeline.add_row(
+            run.label,
+            f"{run.start:7.2f} – {run.end:7.2f}",
+            f"{run.x_start:6.3f} – {run.x_end:6.3f}",
+        )
+    out.print(timeline)
+    params = Table(title="gait parameters per segment", title_justify="left")
+    for heading in ("segment", "x [m]", "gait", "configuration rule", "d [m]", "swing [m]"):
+        params.add_column(escape(heading))
+    placed = {p.segment.index: p for p in compiled.terrain.placed}
+    for seg in compiled.plan.segments:
+        p = placed[seg.segment.index]
+        clearance = f"{seg.clearance:.2f}" if seg.clearance else "-"
+        params.add_row(
+            escape(seg.segment.where),
+            f"{p.x0:.2f} – {p.x1:.2f}",
+            seg.gait,
+            seg.configuration,
+            f"{seg.stride:.2f}",
+            clearance,
+        )
+    out.print(params)
+    summary = compiled.report.summary
+    out.print(
+        f"duration {compiled.duration:.2f} s ({traj.n} samples at {traj.rate_hz} Hz, "
+        f"{compiled.speed_bound_ratio:.2f} x the pure joint-speed bound); "
+        f"body travels {traj.base_position[-1, 0] - traj.base_position[0, 0]:.3f} m; "
+        f"min stability margin {summary['min_stability_margin']:.3f} m; "
+        f"worst torque {summary['max_torque_fraction']:.2f} of the limit"
+    )
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -43,6 +43,10 @@ def atomic_open(path: str | Path, *, overwrite: bool = False) -> Iterator[Binary
         fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=folder)
     except OSError as err:
         raise InputError(f"{target}: cannot write in {folder}: {err.strerror}") from err
+    # mkstemp makes the file 0600; give it the mode an ordinary open() would (umask applied).
+    umask = os.umask(0)
+    os.umask(umask)
+    os.fchmod(fd, 0o666 & ~umask)
     try:
         with os.fdopen(fd, "wb") as handle:
             yield handle
