@@ -161,8 +161,17 @@ class _Layout:
         return self.torque_row + 6 * len(self.legs)
 
 
+@dataclass(frozen=True)
+class _Conic:
+    """A qpOASES conic of one layout mapped over ``batch`` instances, with a zero-copy buffer."""
+
+    function: ca.Function
+    buffer: object
+    evaluate: object
+
+
 @lru_cache(maxsize=256)
-def _conic(layout: _Layout, batch: int) -> ca.Function:
+def _conic(layout: _Layout, batch: int) -> _Conic:
     """The qpOASES solver of a layout, mapped over ``batch`` instances (built once)."""
     with _quiet_stdout():
         solver = ca.conic(
@@ -171,7 +180,9 @@ def _conic(layout: _Layout, batch: int) -> ca.Function:
             {"h": ca.Sparsity.diag(layout.nx), "a": ca.Sparsity.dense(layout.na, layout.nx)},
             {"printLevel": "none", "error_on_fail": False, "sparse": False, "nWSR": 5000},
         )
-    return solver if batch == 1 else solver.map(batch)
+    function = solver if batch == 1 else solver.map(batch)
+    buffer, evaluate = function.buffer()
+    return _Conic(function, buffer, evaluate)
 
 
 @dataclass(frozen=True)
@@ -254,27 +265,31 @@ def _solve_block(problem: _Problem, rows: np.ndarray) -> np.ndarray | None:
 
     Returns None when the mapped call fails as a whole (CasADi's map stops at the first
     instance whose QP is infeasible); a single sample always gets an answer. qpOASES's own
-    status is not trusted either way: answers are verified afterwards.
+    status is not trusted either way: answers are verified afterwards. The inputs go to
+    CasADi through its zero-copy function buffer, in CasADi's column-major layout.
     """
     layout = problem.layout
     batch = rows.shape[0]
-    solver = _conic(layout, batch)
-    try:
-        with _quiet_stdout():
-            res = solver(
-                h=ca.DM(np.tile(problem.h, (batch, 1)).T),
-                g=ca.DM(np.tile(problem.g, (batch, 1)).T),
-                a=ca.DM(np.concatenate(list(problem.a[rows]), axis=1)),
-                lba=ca.DM(problem.lba[rows].T),
-                uba=ca.DM(problem.uba[rows].T),
-                lbx=ca.DM(np.tile(problem.lbx, (batch, 1)).T),
-                ubx=ca.DM(np.tile(problem.ubx, (batch, 1)).T),
-            )
-    except RuntimeError:
-        if batch == 1:
-            return np.full((1, layout.nx), np.nan)
+    conic = _conic(layout, batch)
+    inputs = [
+        np.tile(problem.h, batch),  # h: diagonal, nx per instance
+        np.tile(problem.g, batch),  # g: nx × batch
+        np.ascontiguousarray(problem.a[rows].transpose(0, 2, 1)).ravel(),  # a, column-major
+        np.ascontiguousarray(problem.lba[rows]).ravel(),
+        np.ascontiguousarray(problem.uba[rows]).ravel(),
+        np.tile(problem.lbx, batch),
+        np.tile(problem.ubx, batch),
+    ]
+    x = np.zeros(layout.nx * batch)
+    buffer = conic.buffer
+    for i, values in enumerate(inputs):
+        buffer.set_arg(i, memoryview(values))  # type: ignore[attr-defined]
+    buffer.set_res(0, memoryview(x))  # type: ignore[attr-defined]
+    with _quiet_stdout():
+        conic.evaluate()  # type: ignore[operator]
+    if buffer.ret() != 0 and batch > 1:  # type: ignore[attr-defined]
         return None
-    return np.asarray(res["x"]).T.reshape(batch, layout.nx)
+    return x.reshape(batch, layout.nx)
 
 
 def _verify(problem: _Problem, x: np.ndarray) -> np.ndarray:
