@@ -111,8 +111,14 @@ AFTER_FALL_S = 0.5
 #: that says the body rests [s]: the body touches down a little before or after the plan.
 BODY_CONTACT_GRACE_S = 0.1
 #: A foot that the table has in swing may touch the terrain this close to a row in which it
-#: bears load [s]; further into the swing a touch is a stumble (or a leg that never lifts).
+#: bears load [s]; further into the swing a touch is a stumble (or a leg that never lifts)...
 SWING_CONTACT_GRACE_S = 0.1
+#: ... unless the table itself holds the foot this close to the terrain's top [m]: a static
+#: gait lifts and lowers its feet slowly, and a servo-held body settles a few millimetres
+#: towards the lifted leg, so the sole may brush the ground at the start and the end of a
+#: swing. Far from any stance (SWING_FAR_S) a touch counts however low the table's foot is.
+SWING_AIRBORNE = 0.02
+SWING_FAR_S = 0.2
 #: Detections of one contact pair closer than this are one interval [s].
 CONTACT_MERGE_GAP_S = 0.02
 #: Frames per second of a ``video``.
@@ -655,10 +661,22 @@ def _body_rest_rows(traj: Trajectory) -> np.ndarray:
     return _widen(rest, math.ceil(BODY_CONTACT_GRACE_S * traj.rate_hz))
 
 
-def _swing_rows(traj: Trajectory) -> np.ndarray:
-    """Rows (N, 4) where a foot must not touch: in swing, beyond the grace time of a stance."""
+def _swing_rows(traj: Trajectory, robot: Robot, terrain: Terrain) -> np.ndarray:
+    """Rows (N, 4) where a foot must not touch the terrain.
+
+    In swing, beyond the grace time of a stance, where the table holds the foot clearly in
+    the air (:data:`SWING_AIRBORNE`) — or, whatever the table's height, far from any stance
+    (:data:`SWING_FAR_S`).
+    """
     loaded = np.asarray(traj.contacts, dtype=bool)
-    return ~_widen(loaded, math.ceil(SWING_CONTACT_GRACE_S * traj.rate_hz))
+    rate = traj.rate_hz
+    beyond = ~_widen(loaded, math.ceil(SWING_CONTACT_GRACE_S * rate))
+    far = ~_widen(loaded, math.ceil(SWING_FAR_S * rate))
+    kin = robot.kinematics(traj.base_position, traj.base_quat, traj.joints)
+    feet = kin.feet()
+    top = terrain.top(feet[..., 0].ravel()).reshape(feet.shape[:2])
+    airborne = feet[..., 2] - robot.foot_radius - top > SWING_AIRBORNE
+    return (beyond & airborne) | far
 
 
 _PAIR_OK, _PAIR_BAD, _PAIR_BAD_UNLESS_RESTING, _PAIR_FOOT = range(4)
@@ -801,7 +819,7 @@ def simulate(
     # Rows (for each step) at which the wheels and body may touch the terrain.
     step_rows = np.clip(np.rint(times * rate).astype(int), 0, traj.n - 1)
     resting = _body_rest_rows(traj)[step_rows]
-    swinging = _swing_rows(traj)[step_rows]
+    swinging = _swing_rows(traj, robot, terrain)[step_rows]
     is_foot = sim.geom_role == _GEOM_FOOT
     foot_leg = np.full(m.ngeom, -1, dtype=np.int64)
     for gid, link in sim.geom_link.items():

@@ -17,8 +17,8 @@ import numpy as np
 from hypothesis import strategies as st
 
 from quadc.configurations import standard_posture
-from quadc.ik import solve_legs
-from quadc.robot import Robot, pitch_quat, quat_to_matrix
+from quadc.gaits.motion import BodyMove, Stance
+from quadc.robot import Robot, pitch_quat
 from quadc.trajectory import CONFIG_LABELS, GAITS, TIME_TOLERANCE, TableMeta, Trajectory
 
 
@@ -63,10 +63,26 @@ def body_shift_table(
     s = _smoothstep(np.clip((k - hold) / move, 0.0, 1.0))
     base = posture.base_in_world + s[:, None] * np.asarray(shift_m)
     quat = pitch_quat(pitch_rad * s)
-    feet_in_world = posture.feet_in_base + posture.base_in_world  # identity start pose
-    rot = quat_to_matrix(quat)
-    feet_in_base = np.einsum("nji,nlj->nli", rot, feet_in_world[None] - base[:, None, :])
-    joints = solve_legs(robot, feet_in_base, posture.knees, context="body_shift_table")
+    # The planner's own body move: the planted feet roll (a sphere fixed to its shank cannot
+    # keep its centre still as the shank turns without sliding its sole).
+    start = Stance(
+        posture.base_in_world,
+        0.0,
+        posture.feet_in_base + posture.base_in_world,
+        posture.knees,
+        np.ones(4, dtype=bool),
+        False,
+        "backward_standing",
+    )
+    move = BodyMove(
+        start,
+        base[-1],
+        pitch_rad,
+        gait="stand",
+        robot=robot,
+        normals=np.tile([0.0, 0.0, 1.0], (4, 1)),
+    )
+    joints = move.evaluate(robot, s).joints
     meta = TableMeta(
         mission=mission, robot=robot.name, urdf_sha256=robot.urdf_sha256, rate_hz=rate_hz
     )

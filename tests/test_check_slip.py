@@ -14,7 +14,8 @@ def test_clean_tables_do_not_slip() -> None:
     for table in (shift_table(), sprawl_table()):
         result = slip.check(CheckContext(table, flat_terrain(), packaged_robot()))
         assert result.violations == []
-        assert result.summary["max_slip"] < 1e-9
+        # Rolling is integrated sample by sample (first order per step): well under a micron.
+        assert result.summary["max_slip"] < 1e-5
 
 
 def test_dragging_the_body_with_the_joints_unchanged_is_slip_of_every_foot() -> None:
@@ -24,7 +25,7 @@ def test_dragging_the_body_with_the_joints_unchanged_is_slip_of_every_foot() -> 
     assert kinds(report) == {"slip"}
     assert {v.leg for v in report.violations} == {"LF", "RF", "LH", "RH"}
     for v in report.violations:
-        assert np.isclose(v.value, 0.05) and v.limit == 1e-3
+        assert np.isclose(v.value, 0.05, atol=1e-5) and v.limit == 1e-3
         assert v.time_end == table.duration and "since its stance began at t = 0.000 s" in v.message
 
 

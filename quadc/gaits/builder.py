@@ -121,6 +121,19 @@ class GaitBuilder:
             raise GaitError(where, f"{LEGS[leg]} has no safe foothold near x = {desired_x:.3f} m")
         return self.foot_on_ground(leg, best)
 
+    def normals_under(self, feet: np.ndarray) -> np.ndarray:
+        """Surface normals (4, 3) under foot centres (4, 3): tilted on slopes, else up."""
+        angle = self.terrain.slope_angle(feet[:, 0])
+        return np.stack([-np.sin(angle), np.zeros(4), np.cos(angle)], axis=1)
+
+    def body_move(
+        self, stance: Stance, base: np.ndarray, pitch: float, **labels: object
+    ) -> BodyMove:
+        """A BodyMove from ``stance`` whose loaded feet roll (see :class:`BodyMove`)."""
+        return BodyMove(
+            stance, base, pitch, robot=self.robot, normals=self.normals_under(stance.feet), **labels
+        )  # type: ignore[arg-type]
+
     # -- pieces -----------------------------------------------------------------------------
     def add(self, piece: Piece, where: str = "") -> Piece:
         """Append a piece after checking its reach, joint limits and legs' terrain clearance."""
@@ -252,14 +265,18 @@ class GaitBuilder:
         configuration: str | None = None,
         body_contact: bool | None = None,
     ) -> Piece:
-        """Move the body in a straight line with the loaded feet planted."""
+        """Move the body in a straight line with the loaded feet planted (rolling)."""
         if (
             np.abs(np.asarray(base) - self.stance.base).max() < 1e-12
             and abs(pitch - self.stance.pitch) < 1e-12
             and (body_contact is None or body_contact == self.stance.body_contact)
         ):
-            return self.pieces[-1] if self.pieces else BodyMove(self.stance, base, pitch, gait=gait)
-        piece = BodyMove(
+            return (
+                self.pieces[-1]
+                if self.pieces
+                else self.body_move(self.stance, base, pitch, gait=gait)
+            )
+        piece = self.body_move(
             self.stance,
             base,
             pitch,
@@ -315,7 +332,7 @@ class GaitBuilder:
                     gait,
                 )
                 trial.solve(self.robot)
-                shift = BodyMove(self.stance, base, pitch, gait=gait)
+                shift = self.body_move(self.stance, base, pitch, gait=gait)
                 pieces = motion(shift.end)
                 worst = min((self.balance_of(p, support).margin for p in pieces), default=np.inf)
             except (UnreachableError, JointLimitError, ValueError) as err:

@@ -124,18 +124,51 @@ def _smooth(sigma: np.ndarray) -> np.ndarray:
     return np.asarray(sigma, dtype=float)
 
 
+def rotation_vector(rot: np.ndarray) -> np.ndarray:
+    """Rotation vectors (..., 3) of rotation matrices (..., 3, 3): axis times angle [rad]."""
+    skew = 0.5 * np.stack(
+        [
+            rot[..., 2, 1] - rot[..., 1, 2],
+            rot[..., 0, 2] - rot[..., 2, 0],
+            rot[..., 1, 0] - rot[..., 0, 1],
+        ],
+        axis=-1,
+    )
+    sin = np.linalg.norm(skew, axis=-1)
+    cos = 0.5 * (np.trace(rot, axis1=-2, axis2=-1) - 1.0)
+    angle = np.arctan2(sin, cos)
+    scale = np.where(sin > 1e-12, angle / np.maximum(sin, 1e-300), 1.0)
+    return skew * scale[..., None]
+
+
+def shank_rotations(robot: Robot, pitch: np.ndarray, joints: np.ndarray) -> np.ndarray:
+    """World orientation of each leg's shank (and foot) (M, 4, 3, 3)."""
+    quat = pitch_quat(np.atleast_1d(pitch))
+    kin = robot.kinematics(np.zeros((quat.shape[0], 3)), quat, np.atleast_2d(joints))
+    return np.stack([kin.rotations[f"{leg}_SHANK"] for leg in LEGS], axis=1)
+
+
 class BodyMove(Piece):
-    """The body moves in a straight line (position and pitch); the feet stay.
+    """The body moves in a straight line (position and pitch); the loaded feet roll.
+
+    A foot is a sphere fixed to its shank (DESIGN §2): planted, it cannot slide, so as the
+    shank turns by a rotation vector Δθ the sphere *rolls* and its centre moves by
+    r (Δθ × n) along the surface of normal n — about 5 mm for a 0.1 m body shift. The centres
+    of the loaded feet follow that; a foot in the air stays where it is.
 
     Args:
         start: the stance before.
         base: the base position after [m].
         pitch: the pitch after [rad].
         gait: gait label.
+        robot: the robot (for the rolling feet).
+        normals: surface normals under the feet (4, 3).
         configuration: configuration label while moving.
         body_contact: whether the body rests on its wheels at the end (the start's value is
             kept at σ = 0; in between the body is off its wheels unless both ends rest).
     """
+
+    _ROLL_ITERATIONS = 4
 
     def __init__(
         self,
@@ -144,26 +177,52 @@ class BodyMove(Piece):
         pitch: float,
         *,
         gait: str,
+        robot: Robot,
+        normals: np.ndarray,
         configuration: str | None = None,
         body_contact: bool | None = None,
     ) -> None:
         self.start = start
         self.gait = gait
         self.configuration = configuration or start.configuration
+        self.normals = np.asarray(normals, dtype=float)
+        self._base_end = np.asarray(base, dtype=float)
+        self._pitch_end = float(pitch)
+        self._rot0 = shank_rotations(robot, np.array([start.pitch]), start.solve(robot)[None])[0]
         self.end = start.with_(
-            base=np.asarray(base, dtype=float),
-            pitch=float(pitch),
+            base=self._base_end,
+            pitch=self._pitch_end,
             gait=gait,
             body_contact=start.body_contact if body_contact is None else body_contact,
         )
+        feet, joints = self._solve(robot, np.array([1.0]))
+        self.end = self.end.with_(feet=feet[0], joints=joints[0])
+
+    def _pose(self, sigma: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        s = _smooth(sigma)
+        base = self.start.base + np.outer(s, self._base_end - self.start.base)
+        pitch = self.start.pitch + s * (self._pitch_end - self.start.pitch)
+        return base, pitch
+
+    def _solve(self, robot: Robot, sigma: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Rolled foot centres (M, 4, 3) and joints (M, 12) along the move (a fixed point:
+        each pass moves the feet by less than r/leg ≈ 1/20 of the last correction)."""
+        base, pitch = self._pose(sigma)
+        rot = quat_to_matrix(pitch_quat(pitch))
+        rolling = self.start.contacts.astype(float)[None, :, None] * robot.foot_radius
+        feet = np.broadcast_to(self.start.feet, (base.shape[0], 4, 3)).copy()
+        for _ in range(self._ROLL_ITERATIONS):
+            feet_in_base = np.einsum("mji,mkj->mki", rot, feet - base[:, None, :])
+            joints = solve_legs(robot, feet_in_base, self.start.knees, context=self.gait)
+            turn = rotation_vector(
+                shank_rotations(robot, pitch, joints) @ np.swapaxes(self._rot0, -1, -2)[None]
+            )
+            feet = self.start.feet + rolling * np.cross(turn, self.normals[None])
+        return feet, joints
 
     def evaluate(self, robot: Robot, sigma: np.ndarray) -> PathPoints:
-        s = _smooth(sigma)
-        base = self.start.base + np.outer(s, self.end.base - self.start.base)
-        pitch = self.start.pitch + s * (self.end.pitch - self.start.pitch)
-        rot = quat_to_matrix(pitch_quat(pitch))
-        feet_in_base = np.einsum("mji,mkj->mki", rot, self.start.feet[None] - base[:, None, :])
-        joints = solve_legs(robot, feet_in_base, self.start.knees, context=self.gait)
+        base, pitch = self._pose(sigma)
+        _, joints = self._solve(robot, sigma)
         contacts, body = self.flags(sigma)
         return PathPoints(base, pitch, joints, contacts, body)
 
@@ -310,4 +369,6 @@ __all__ = [
     "bezier",
     "bezier_swing",
     "feet_world",
+    "rotation_vector",
+    "shank_rotations",
 ]
