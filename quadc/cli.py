@@ -569,5 +569,87 @@ def print_plan(compiled: Any) -> None:
     )
 
 
+@main.command("report")
+@click.argument("table", type=click.Path(dir_okay=False))
+@click.option(
+    "--mission",
+    "mission_file",
+    type=click.Path(dir_okay=False),
+    required=True,
+    help="The mission the table runs on: its terrain, robot and limits.",
+)
+@click.option(
+    "-o",
+    "--output",
+    "out_dir",
+    type=click.Path(file_okay=False),
+    required=True,
+    help="Folder for the figures and index.html (made if missing; its parent must exist).",
+)
+@overwrite_option
+@library_errors
+def report_command(table: str, mission_file: str, out_dir: str, overwrite: bool) -> None:
+    """Draw TABLE (.csv or .mcap) on MISSION's terrain: PNG figures and an index.html.
+
+    A filmstrip of side views at every configuration switch, the terrain with the footholds
+    and body path, joint angles and speeds against their limits, and the stability margin and
+    torques over the configuration and gait timeline, with the failing samples of the check
+    marked. Exit 0 when the report is written, whatever the check says (the report shows the
+    failures); 2 for bad input or an existing report without --overwrite.
+    """
+    from contextlib import nullcontext
+    from pathlib import Path
+
+    from rich.markup import escape
+
+    from quadc.check import run_checks
+    from quadc.exceptions import InputError
+    from quadc.io.files import refuse_existing
+    from quadc.mission import load_mission
+    from quadc.plots import report_paths, write_report
+    from quadc.robot import Robot
+    from quadc.terrain import Terrain
+    from quadc.trajectory import read_table
+
+    refuse_existing(report_paths(out_dir), overwrite)  # before the slow part
+    mission = load_mission(mission_file)
+    traj = read_table(table)
+    robot = Robot(mission.robot)
+    if robot.urdf_sha256 != traj.meta.urdf_sha256:
+        raise InputError(
+            f"{table}: the table was made for robot {traj.meta.robot} with "
+            f"urdf_sha256={traj.meta.urdf_sha256}, but the mission's robot {robot.urdf_path} "
+            f"has urdf_sha256={robot.urdf_sha256}; report it with the mission of its robot"
+        )
+    terrain = Terrain.from_mission(mission)
+    if traj.meta.mission != mission.name:
+        err.print(
+            escape(
+                f"note: the table is for mission {traj.meta.mission!r}, drawn on {mission.name!r}"
+            )
+        )
+    busy = (
+        err.status(f"checking and drawing {traj.n} samples") if err.is_terminal else nullcontext()
+    )
+    with busy:
+        result = run_checks(traj, terrain, robot, mission.limits)
+        paths = write_report(
+            traj,
+            terrain,
+            robot,
+            result,
+            out_dir,
+            overwrite=overwrite,
+            thresholds=mission.limits,
+            source=Path(table).name,
+        )
+    if result.ok:
+        verdict = f"ok, {traj.n} samples pass every check"
+    else:
+        kinds = ", ".join(f"{k} {n}" for k, n in result.summary["violations_by_kind"].items())
+        verdict = f"check failed: {len(result.violations)} violations ({kinds})"
+    out.print(escape(f"{table}: {verdict}; report {paths[-1]}"))
+
+
 if __name__ == "__main__":  # pragma: no cover
     main()

@@ -39,6 +39,7 @@ import textwrap
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import matplotlib
 import numpy as np
@@ -49,6 +50,7 @@ from matplotlib.collections import LineCollection, PatchCollection
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Circle, Patch, Polygon, Rectangle
+from numpy.typing import ArrayLike
 
 from quadc import __version__
 from quadc.check import CheckReport, Violation
@@ -125,7 +127,7 @@ _NEAR = ("LF", "LH")
 _FAR = ("RF", "RH")
 
 #: The fixed style every figure is drawn and saved under.
-_STYLE: dict[str, object] = {
+_STYLE: dict[str, Any] = {
     "font.family": "DejaVu Sans",
     "font.size": 9.0,
     "axes.titlesize": 10.0,
@@ -146,7 +148,7 @@ def style() -> Iterator[None]:
     """Draw under matplotlib's defaults plus quadc's fixed style, whatever the matplotlibrc."""
     with matplotlib.rc_context():
         matplotlib.rcdefaults()
-        matplotlib.rcParams.update(_STYLE)
+        matplotlib.rcParams.update(_STYLE)  # type: ignore[arg-type]  # keys typed as literals
         yield
 
 
@@ -474,6 +476,31 @@ def _mark_points(
     ax.plot(x[k], y[k], ".", ms=4, color=FAIL_COLOR, zorder=7, gid=VIOLATION_GID, linestyle="none")
 
 
+def _series(trajectory: Trajectory, report: CheckReport, name: str) -> np.ndarray:
+    """A per-sample curve of the report, which must be the report on this table.
+
+    Raises:
+        ValueError: the report has no such series, or it is of another length.
+    """
+    if name not in report.series:
+        raise ValueError(f"the check report has no series {name!r}")
+    values = np.asarray(report.series[name], dtype=float)
+    if values.shape != (trajectory.n,):
+        raise ValueError(
+            f"the check report's {name} has {values.shape[0]} samples but the table has "
+            f"{trajectory.n}: draw a table with the report on it"
+        )
+    return values
+
+
+def _rad_s_to_rpm(w: ArrayLike) -> np.ndarray:
+    return np.asarray(w, dtype=float) * (60.0 / (2.0 * math.pi))
+
+
+def _rpm_to_rad_s(n: ArrayLike) -> np.ndarray:
+    return np.asarray(n, dtype=float) * (2.0 * math.pi / 60.0)
+
+
 def _fail_handle() -> Patch:
     return Patch(facecolor=FAIL_COLOR, alpha=0.35, label="check fails")
 
@@ -627,8 +654,8 @@ def filmstrip_frames(
     middle = sorted(events)
     room = max(max_frames - 2, 0)
     if len(middle) > room:
-        pick = np.linspace(0, len(middle) - 1, room).round().astype(int) if room else []
-        middle = [middle[i] for i in pick]
+        pick: list[int] = np.linspace(0, len(middle) - 1, room).round().astype(int).tolist()
+        middle = [middle[i] for i in pick] if room else []
     chosen = {0: "start", **{k: events[k] for k in middle}, n - 1: "end"}
     fixed = sorted(chosen)
     slots = max(min(frames, max_frames) - len(fixed), 0)
@@ -845,7 +872,7 @@ def terrain_footholds(
         points = base[:, [0, 2]]
         segments = np.stack([points[:-1], points[1:]], axis=1)
         colors = [CONFIG_COLORS.get(str(c), "#000000") for c in trajectory.configuration[:-1]]
-        top.add_collection(LineCollection(segments, colors=colors, linewidths=4.0, zorder=3))
+        top.add_collection(LineCollection(list(segments), colors=colors, linewidths=4.0, zorder=3))
         top.plot(points[:, 0], points[:, 1], color="black", lw=0.6, zorder=3.5)
         markers = {"LF": ("o", True), "RF": ("o", False), "LH": ("s", True), "RH": ("s", False)}
         for i, leg in enumerate(LEGS):
@@ -1062,9 +1089,7 @@ def joints(
                     zorder=8,
                 )
             ax.set_title(f"{leg} joint speeds", fontsize=9, pad=3)
-            rpm = ax.secondary_yaxis(
-                "right", functions=(lambda w: w * 60 / (2 * np.pi), lambda n: n * 2 * np.pi / 60)
-            )
+            rpm = ax.secondary_yaxis("right", functions=(_rad_s_to_rpm, _rpm_to_rad_s))
             rpm.set_ylabel("[rpm]")
             rpm.tick_params(labelsize=7)
             ax.set_ylabel("|speed| [rad/s]")
@@ -1124,8 +1149,8 @@ def stability_torque(
     """
     del terrain
     time = trajectory.time
-    margin = np.asarray(report.series["stability_margin"], dtype=float)
-    fraction = np.asarray(report.series["torque_fraction"], dtype=float)
+    margin = _series(trajectory, report, "stability_margin")
+    fraction = _series(trajectory, report, "torque_fraction")
     spans = failing_spans(trajectory, report)
     fig = _figure(16.0, 7.5 + 0.25 * len({v.kind for v in report.violations}))
     with style():

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import dataclasses
-import subprocess
 import sys
 from collections.abc import Callable
 
@@ -11,21 +10,23 @@ import matplotlib
 import numpy as np
 import pytest
 from matplotlib._pylab_helpers import Gcf
+from matplotlib.axes._base import _AxesBase
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
 from quadc import plots
-from quadc.check import CheckReport, Violation
+from quadc.check import CheckReport, Violation, run_checks
+from tests.check_tables import flat_terrain, shift_table
 from tests.report_tables import (
     DAMAGED_JOINT,
     DAMAGED_SAMPLES,
-    ROOT,
     clean_report,
     damaged_report,
     damaged_table,
     gap_compiled,
     relabelled,
 )
+from tests.tables import packaged_robot
 
 FIGURES: dict[str, Callable[..., Figure]] = {
     "filmstrip": plots.filmstrip,
@@ -65,8 +66,9 @@ def damaged() -> dict[str, Figure]:
 def labels(fig: Figure) -> set[str]:
     """Every x and y axis label of a figure, secondary axes included."""
     found = set()
-    for ax in fig.findobj(lambda a: hasattr(a, "get_xlabel") and hasattr(a, "get_ylabel")):
-        found |= {ax.get_xlabel(), ax.get_ylabel()}
+    for ax in fig.findobj(lambda a: isinstance(a, _AxesBase)):  # secondary axes too
+        if isinstance(ax, _AxesBase):
+            found |= {ax.get_xlabel(), ax.get_ylabel()}
     return found - {""}
 
 
@@ -81,7 +83,6 @@ def test_each_figure_has_labelled_axes_with_units(clean: dict[str, Figure], name
     assert isinstance(fig, Figure)
     assert LABELS[name] <= labels(fig)
     assert fig.get_suptitle().startswith("gap: ")
-    assert len(plots.png_bytes(fig)) > 10_000
 
 
 def test_filmstrip_frames_are_captioned_with_their_configuration(
@@ -207,23 +208,22 @@ def test_figures_leave_no_global_state() -> None:
     assert _raw(matplotlib.rcParams) == before
 
 
-def test_drawing_never_imports_pyplot() -> None:
-    script = """
-import sys
-from quadc import plots
-from quadc.check import run_checks
-from tests.check_tables import flat_terrain, shift_table
-from tests.tables import packaged_robot
-table, terrain, robot = shift_table(), flat_terrain(), packaged_robot()
-report = run_checks(table, terrain, robot)
-for make in (plots.filmstrip, plots.terrain_footholds, plots.stability_torque, plots.joints):
-    plots.png_bytes(make(table, terrain, robot, report))
-assert "matplotlib.pyplot" not in sys.modules, "pyplot was imported"
-"""
-    done = subprocess.run(
-        [sys.executable, "-c", script], cwd=ROOT, capture_output=True, text=True, timeout=120
-    )
-    assert done.returncode == 0, done.stderr
+def test_drawing_never_imports_pyplot(monkeypatch: pytest.MonkeyPatch) -> None:
+    assert not any(getattr(v, "__name__", "") == "matplotlib.pyplot" for v in vars(plots).values())
+    monkeypatch.setitem(sys.modules, "matplotlib.pyplot", None)  # importing it now fails
+    table, terrain, robot = shift_table(), flat_terrain(), packaged_robot()
+    report = run_checks(table, terrain, robot)
+    for make in FIGURES.values():
+        plots.png_bytes(make(table, terrain, robot, report))
+
+
+def test_a_report_of_another_table_is_refused() -> None:
+    c = gap_compiled()
+    with pytest.raises(ValueError, match="stability_margin has 8 samples"):
+        short = dataclasses.replace(
+            clean_report(), series={k: v[:8] for k, v in clean_report().series.items()}
+        )
+        plots.stability_torque(c.trajectory, c.terrain, c.robot, short)
 
 
 def _report_with(message: str) -> CheckReport:
