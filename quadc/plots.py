@@ -109,9 +109,9 @@ GAIT_COLORS: dict[str, str] = {
 TERRAIN_COLORS: dict[str, str] = {
     "ground": "#d3ccbd",
     "flat": "#d3ccbd",
-    "tread": "#c9c1b0",
-    "slope": "#c9c1b0",
-    "slope_fill": "#c9c1b0",
+    "tread": "#d3ccbd",
+    "slope": "#d3ccbd",
+    "slope_fill": "#d3ccbd",
     "doorsill": "#b8895a",
     "case_wall": "#9c6b3c",
     "sand": "#ecd49a",
@@ -319,23 +319,37 @@ def _box_outline(box: Box) -> np.ndarray:
     return world[:, [0, 2]]
 
 
-def _draw_terrain(ax: Axes, terrain: Terrain, *, stones: bool = True) -> None:
-    """Fill the course's solid boxes (and the stones) in the side view."""
-    patches, colors = [], []
-    stone_patches = []
+def _draw_terrain(ax: Axes, terrain: Terrain, x_range: tuple[float, float]) -> None:
+    """Fill the course's solid boxes and the stones, and outline the support surface.
+
+    The boxes are filled without edges (neighbouring columns and a slope's pitched box
+    overlap) and the surface is drawn once on top, from :meth:`Terrain.height` sampled
+    densely and at both sides of every edge, over ``x_range`` [m].
+    """
+    patches, colors, stone_patches = [], [], []
+    slopes, slope_colors = [], []
     for box in terrain.boxes():
         poly = Polygon(_box_outline(box), closed=True)
+        color = TERRAIN_COLORS.get(box.kind, TERRAIN_COLORS["ground"])
         if box.kind == "stone":
             stone_patches.append(poly)
-            continue
-        patches.append(poly)
-        colors.append(TERRAIN_COLORS.get(box.kind, TERRAIN_COLORS["ground"]))
-    ax.add_collection(
-        PatchCollection(
-            patches, facecolors=colors, edgecolors=_TERRAIN_EDGE, linewidths=0.6, zorder=1
-        )
-    )
-    if stones and stone_patches:
+        elif box.kind == "slope":  # under the columns, which hide its square ends
+            slopes.append(poly)
+            slope_colors.append(color)
+        else:
+            patches.append(poly)
+            colors.append(color)
+    for group, face, z in ((slopes, slope_colors, 0.9), (patches, colors, 1.0)):
+        if group:
+            ax.add_collection(
+                PatchCollection(group, facecolors=face, edgecolors=face, linewidths=0.3, zorder=z)
+            )
+    lo, hi = x_range
+    kinks = [e.x for e in terrain.edges] + [p.x0 for p in terrain.placed] + [terrain.end_x]
+    inside = np.array([x for x in kinks if lo < x < hi], dtype=float)
+    xs = np.sort(np.concatenate([np.linspace(lo, hi, 4001), inside - 1e-9, inside]))
+    ax.plot(xs, terrain.height(xs), color=_TERRAIN_EDGE, lw=0.9, zorder=1.2)
+    if stone_patches:
         ax.add_collection(
             PatchCollection(
                 stone_patches,
@@ -546,7 +560,7 @@ def _timeline(
                 edgecolors="white",
                 lw=0.5,
             )
-            if (t1 - t0) > 0.07 * span:
+            if _fits(ax, label, (t1 - max(t0, 0.0)) / span):
                 ax.text(
                     0.5 * (t0 + t1),
                     y + 0.5,
@@ -576,6 +590,20 @@ def _timeline(
     return rows
 
 
+def _fits(ax: Axes, label: str, fraction: float, fontsize: float = 7.0) -> bool:
+    """Whether ``label`` fits in ``fraction`` of the axes' width (DejaVu Sans, ~0.6 em/char)."""
+    fig = ax.get_figure(root=True)
+    width_pt = ax.get_position().width * fig.get_figwidth() * 72.0 if fig is not None else 0.0
+    return fraction * width_pt > 0.62 * fontsize * len(label) + 6.0
+
+
+def _row_major(handles: Sequence[Artist], ncols: int) -> list[Artist]:
+    """Legend handles reordered so that matplotlib's column-major fill reads row by row."""
+    rows = math.ceil(len(handles) / ncols)
+    grid = [list(handles[r * ncols : (r + 1) * ncols]) for r in range(rows)]
+    return [grid[r][c] for c in range(ncols) for r in range(rows) if c < len(grid[r])]
+
+
 def _timeline_legend(fig: Figure, trajectory: Trajectory, extra: Sequence[Artist] = ()) -> None:
     """A legend under the figure naming the colours of the configurations and gaits used."""
     used_config = [c for c in (*CONFIGURATION_NAMES, "switching") if c in trajectory.configuration]
@@ -587,10 +615,11 @@ def _timeline_legend(fig: Figure, trajectory: Trajectory, extra: Sequence[Artist
         Patch(facecolor=GAIT_COLORS[g], edgecolor="#999999", label=f"{g} (gait)") for g in used_gait
     ]
     handles += list(extra)
+    ncols = len(handles) if len(handles) <= 11 else math.ceil(len(handles) / 2)
     fig.legend(
-        handles=handles,
+        handles=_row_major(handles, ncols),
         loc="outside lower center",
-        ncols=min(len(handles), 12),
+        ncols=ncols,
         frameon=False,
     )
 
@@ -743,7 +772,7 @@ def filmstrip(
         for j, (frame, ax) in enumerate(zip(chosen, axes.flat, strict=False)):
             k = frame.sample
             bx = float(trajectory.base_position[k, 0])
-            _draw_terrain(ax, terrain)
+            _draw_terrain(ax, terrain, (bx - half_w, bx + half_w))
             legs = _legs_at(trajectory, report, k) if report is not None else set()
             _draw_robot(ax, kin, j, robot, frozenset(legs))
             ax.set_xlim(bx - half_w, bx + half_w)
@@ -864,7 +893,7 @@ def terrain_footholds(
     fig = _figure(16.0, profile_h + 2.8)
     with style():
         top, strip = fig.subplots(2, 1, sharex=True, height_ratios=[profile_h, 1.3])
-        _draw_terrain(top, terrain)
+        _draw_terrain(top, terrain, (x_lo, x_hi))
         for p in terrain.placed:
             for ax in (top, strip):
                 ax.axvline(p.x0, color="#999999", lw=0.6, ls=":", zorder=0.8)
