@@ -30,7 +30,6 @@ def tables(tmp_path_factory: pytest.TempPathFactory) -> Path:
     (folder / "gap.csv").write_bytes(csv_bytes(gap_compiled().trajectory))
     # A short damaged table (the first 30 s) keeps the failing-report run quick.
     (folder / "damaged.csv").write_bytes(csv_bytes(damaged_table().slice(0, 3000)))
-    (folder / "short.csv").write_bytes(csv_bytes(gap_compiled().trajectory.slice(0, 200)))
     (folder / "bad.csv").write_text("time,base_x\n0.0,0.0\n", encoding="utf-8")
     other = gap_compiled().trajectory.slice(0, 300).with_meta(urdf_sha256="0" * 64)
     (folder / "other_robot.csv").write_bytes(csv_bytes(other))
@@ -75,15 +74,21 @@ def test_two_runs_are_byte_identical(two_runs: tuple[Result, Path, Path]) -> Non
 
 def test_a_failing_table_is_reported_with_exit_0_and_its_violations(tables: Path) -> None:
     out = tables / "damaged_report"
-    result = report(tables / "damaged.csv", "--mission", GAP_MISSION, "-o", out)
+    out.mkdir()
+    (out / INDEX_FILE).write_text("old", encoding="utf-8")
+    (out / "notes.txt").write_text("mine", encoding="utf-8")
+    refused = report(tables / "damaged.csv", "--mission", GAP_MISSION, "-o", out)
+    assert refused.exit_code == 2 and not (out / "joints.png").exists()
+    result = report(tables / "damaged.csv", "--mission", GAP_MISSION, "-o", out, "--overwrite")
     assert result.exit_code == 0, result.output
     assert "check failed" in result.stdout and "joint_limit" in result.stdout
     text = (out / INDEX_FILE).read_text(encoding="utf-8")
-    assert 'class="verdict failed"' in text
+    assert text.startswith("<!DOCTYPE html>") and 'class="verdict failed"' in text
     assert "<td>joint_limit</td>" in text and f"<td>{DAMAGED_JOINT}</td>" in text
     assert "is outside its range" in text  # the checker's own message
     for name in FIGURE_FILES.values():
         assert (out / name).stat().st_size > 10_000
+    assert (out / "notes.txt").read_text(encoding="utf-8") == "mine"  # others' files stay
 
 
 def test_an_existing_report_is_not_overwritten(
@@ -95,19 +100,6 @@ def test_an_existing_report_is_not_overwritten(
     assert result.exit_code == 2
     assert "exists" in result.stderr and "--overwrite" in result.stderr
     assert {name: (folder / name).read_bytes() for name in FILES} == before
-
-
-def test_overwrite_replaces_an_existing_report(tables: Path) -> None:
-    out = tables / "replaced"
-    out.mkdir()
-    (out / INDEX_FILE).write_text("old", encoding="utf-8")
-    (out / "notes.txt").write_text("mine", encoding="utf-8")
-    refused = report(tables / "short.csv", "--mission", GAP_MISSION, "-o", out)
-    assert refused.exit_code == 2 and not (out / "joints.png").exists()
-    result = report(tables / "short.csv", "--mission", GAP_MISSION, "-o", out, "--overwrite")
-    assert result.exit_code == 0, result.output
-    assert (out / INDEX_FILE).read_text(encoding="utf-8").startswith("<!DOCTYPE html>")
-    assert (out / "notes.txt").read_text(encoding="utf-8") == "mine"  # others' files stay
 
 
 @pytest.mark.parametrize(
