@@ -20,6 +20,7 @@ from dataclasses import dataclass
 
 from quadc.configurations import resting_height, stance_height
 from quadc.exceptions import CapabilityError
+from quadc.gaits.climbing import EDGE_MARGIN
 from quadc.limits import DEFAULT_THRESHOLDS, Thresholds
 from quadc.mission import Doorsill, Gap, Mission, Sand, Segment, Slope, Stairs, Stones
 from quadc.robot import Robot
@@ -35,8 +36,6 @@ CASE_HEIGHT_FRACTION = 0.20
 #: Widest gap, as a fraction of the leg span [-]: a static walking gait (paper §IV-A)
 #: reaches across with one foot while three stand.
 GAP_FRACTION = 0.5
-#: Least distance from a foot sphere to a tread's edge [m].
-EDGE_MARGIN = 0.03
 #: Margin below the friction angle for the steepest slope [deg]: static stance on an incline
 #: needs tan(angle) below the friction coefficient; the margin covers the swing-phase shift
 #: of the load between feet.

@@ -33,7 +33,7 @@ from quadc.mission import Mission, load_mission
 from quadc.planner import Plan, make_plan, switch_for, walk_params
 from quadc.robot import LEGS, Robot, pitch_quat
 from quadc.terrain import Terrain
-from quadc.timing import Samples, sample, time_piece
+from quadc.timing import Samples, retime, time_piece
 from quadc.trajectory import TableMeta, Trajectory
 
 
@@ -182,7 +182,7 @@ def compile_mission(
     accel = mission.limits.joint_accel
     timed = [time_piece(robot, piece, accel) for piece in builder.pieces]
     rate = rate_hz or mission.rate_hz
-    samples = sample(robot, timed, rate)
+    samples = retime(robot, timed, rate, accel)
     meta = TableMeta(
         mission=mission.name,
         robot=robot.name,

@@ -69,16 +69,23 @@ if TYPE_CHECKING:
     from quadc.trajectory import Trajectory
 
 # --- the servos ----------------------------------------------------------------------------
-#: Position gain of every joint servo [Nm/rad]. A knee of a three-leg stance carries up to
-#: ~50 Nm, so the static error stays below 0.02 rad, and a standing body sits ~5 mm below
-#: the plan (servo and contact compliance together). Softer servos let the body sag and
-#: sway enough that feet slip: at 1000 a crawl of 0.2 m on level ground covers only 0.085 m,
-#: at 3000 it covers 0.198 m. Stiffer ones change nothing once a foot that lands early
-#: drives its servo into the 61 Nm limit.
-KP = 3000.0
+#: Position gain of every joint servo [Nm/rad]: the stiffness of a harmonic-drive joint
+#: module under position control. A knee of a three-leg stance carries up to ~50 Nm, so the
+#: static error stays near 0.005 rad. Softer servos let the legs flex whenever a foot lifts:
+#: the body twists about the vertical and the stance feet roll with it, so the heading of an
+#: open-loop replay drifts — on missions/gap.yaml 5.5° at 3000, 2.4° at 6000, 1.3° at 10000
+#: (before the walking gait alternated its leg order; now ~0.05°) — and at 1000 a crawl of
+#: 0.2 m covers only 0.085 m.
+KP = 10000.0
 #: Velocity gain of every joint servo [Nm·s/rad]: with the armature and a leg's inertia about
-#: its joint (~0.1 kg·m²) the servo is about critically damped, 2·sqrt(kp·I) ≈ 35.
-KV = 40.0
+#: its joint (~0.15 kg·m² with the armature) the servo is about critically damped,
+#: 2·sqrt(kp·I) ≈ 77.
+KV = 80.0
+#: Extra no-slip iterations of MuJoCo's solver: its soft contacts let a foot loaded along a
+#: slope creep downhill under a friction coefficient far above the slope's tangent (0.6 on a
+#: 15° slope, tan 15° = 0.27): without them the robot slides 0.3 m back on missions/slopes.yaml
+#: and falls. Real rubber feet on wood do not creep.
+NOSLIP_ITERATIONS = 3
 #: Armature of every joint [kg·m²]: the reflected rotor inertia of a geared module, rotor
 #: inertia ~5e-6 kg·m² times a gear ratio of 100 squared. It bounds a joint's effective
 #: inertia from below, so the servo's frequency sqrt(kp / I) stays ~220 rad/s, well within
@@ -87,7 +94,7 @@ ARMATURE = 0.05
 #: Physics step [s], with ``implicitfast``. At 1 ms the standing and crawling tables give the
 #: same errors to 0.5 mm, at 4 ms to 1 mm; 2 ms keeps a factor of two in hand for the hard
 #: impacts of feet on edges and stones (the contacts' 20 ms time constant wants at least two
-#: steps; MuJoCo's servos and contacts stay stable at 2 ms with kp = 3000).
+#: steps; MuJoCo's servos and contacts stay stable at 2 ms with kp = 10000).
 DEFAULT_TIMESTEP = 0.002
 #: Time the first row is held before the replay, while the contacts load [s].
 SETTLE_S = 0.5
@@ -367,6 +374,7 @@ def build_model(
     spec.option.timestep = timestep
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
     spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
+    spec.option.noslip_iterations = NOSLIP_ITERATIONS
     # A diverging replay must stay visible as such, not restart from the model's rest pose.
     spec.option.disableflags |= mujoco.mjtDisableBit.mjDSBL_AUTORESET
 

@@ -109,16 +109,20 @@ def _coordinates(points: PathPoints) -> np.ndarray:
     return np.concatenate([points.joints, points.base, points.pitch[:, None]], axis=1)
 
 
-def _limits(robot: Robot, joint_accel: float) -> tuple[np.ndarray, np.ndarray]:
+def _limits(robot: Robot, joint_accel: float, scale: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
     speed = np.concatenate([robot.velocity_limit * SPEED_SAFETY, [BASE_SPEED] * 3, [PITCH_SPEED]])
     accel = np.concatenate(
         [np.full(12, joint_accel * ACCEL_SAFETY), [BASE_ACCEL] * 3, [PITCH_ACCEL]]
     )
-    return speed, accel
+    return speed * min(1.0, np.sqrt(scale)), accel * scale
 
 
-def time_piece(robot: Robot, piece: Piece, joint_accel: float) -> TimedPiece:
-    """Time one piece rest to rest (see the module docstring)."""
+def time_piece(robot: Robot, piece: Piece, joint_accel: float, scale: float = 1.0) -> TimedPiece:
+    """Time one piece rest to rest (see the module docstring).
+
+    ``scale`` (<= 1) shrinks the acceleration limits (and the speed limits by its square
+    root), for a piece whose sampled motion broke a limit the grid could not see.
+    """
     coarse = np.linspace(0.0, 1.0, _COARSE)
     q = _coordinates(piece.evaluate(robot, coarse))
     rough = float(np.linalg.norm(np.diff(q[:, :12], axis=0), axis=1).sum())
@@ -133,7 +137,7 @@ def time_piece(robot: Robot, piece: Piece, joint_accel: float) -> TimedPiece:
     arc = np.concatenate([[0.0], np.cumsum(step)])
     d1 = np.gradient(q, arc, axis=0)
     d2 = np.gradient(d1, arc, axis=0)
-    speed, accel = _limits(robot, joint_accel)
+    speed, accel = _limits(robot, joint_accel, scale)
     a1 = np.abs(d1)
     a2 = np.abs(d2)
     c_max = float(np.min(speed / np.maximum(a1.max(axis=0), 1e-12)))
@@ -168,6 +172,7 @@ class Samples:
         contacts: (N, 4); body_contact: (N,); configuration, gait: (N,) labels;
         bound: the pure joint-speed bound of the sampled path,
             Σ_k max_j |Δq_j| / v_max [s].
+        piece_index: which timed piece each sample lies in (N,); -1 in the rest holds.
     """
 
     time: np.ndarray
@@ -180,6 +185,7 @@ class Samples:
     gait: np.ndarray
     pieces: tuple[TimedPiece, ...]
     bound: float
+    piece_index: np.ndarray
 
 
 def _transient_contact(first: Piece, second: Piece) -> bool:
@@ -243,9 +249,66 @@ def sample(robot: Robot, timed: list[TimedPiece], rate_hz: int) -> Samples:
     configuration[last] = timed[-1].piece.end.configuration
     step = np.abs(np.diff(joints, axis=0)) / robot.velocity_limit
     bound = float(step.max(axis=1).sum())
+    piece_index = np.where(first | last, -1, index)
     return Samples(
-        time, base, pitch, joints, contacts, body, configuration, gait, tuple(timed), bound
+        time,
+        base,
+        pitch,
+        joints,
+        contacts,
+        body,
+        configuration,
+        gait,
+        tuple(timed),
+        bound,
+        piece_index,
     )
+
+
+def limit_excess(samples: Samples, robot: Robot, joint_accel: float) -> np.ndarray:
+    """Samples (N,) at which the sampled joints exceed the speed or acceleration limits.
+
+    The same finite differences as the checker: speed |Δq|/dt, acceleration (q₊ − 2q + q₋)/dt²
+    with the robot at rest before the first and after the last row.
+    """
+    q = samples.joints
+    dt = float(samples.time[1] - samples.time[0])
+    padded = np.concatenate([q[:1], q, q[-1:]])
+    accel = np.abs(padded[2:] - 2 * padded[1:-1] + padded[:-2]) / dt**2
+    speed = np.zeros_like(q)
+    speed[1:] = np.abs(np.diff(q, axis=0)) / dt
+    too_fast = (speed > robot.velocity_limit).any(axis=1)
+    return too_fast | (accel > joint_accel).any(axis=1)
+
+
+def retime(
+    robot: Robot, timed: list[TimedPiece], rate_hz: int, joint_accel: float, rounds: int = 6
+) -> Samples:
+    """Sample the timed pieces; re-time, more gently, any piece whose samples break a limit.
+
+    The time law limits every coordinate on a grid along the path; a path whose derivatives
+    change faster than that grid resolves (a leg passing near its HAA singularity, the
+    junction of two pieces) can still break a limit between grid points. Such pieces are
+    timed again with their accelerations scaled down, until the samples keep the limits.
+    """
+    scales = [1.0] * len(timed)
+    timed = list(timed)
+    samples = sample(robot, timed, rate_hz)
+    for _ in range(rounds):
+        bad = np.flatnonzero(limit_excess(samples, robot, joint_accel))
+        if bad.size == 0:
+            break
+        rows = np.unique(np.clip(np.concatenate([bad - 1, bad, bad + 1]), 0, samples.time.size - 1))
+        hit = {int(k) for k in samples.piece_index[rows] if k >= 0}
+        kept = [t for t in timed if t.duration > 0.0] or timed[:1]
+        for k in hit:
+            original = timed.index(kept[k])
+            scales[original] *= 0.6
+            timed[original] = time_piece(
+                robot, timed[original].piece, joint_accel, scales[original]
+            )
+        samples = sample(robot, timed, rate_hz)
+    return samples
 
 
 __all__ = [
@@ -256,6 +319,8 @@ __all__ = [
     "SPEED_SAFETY",
     "Samples",
     "TimedPiece",
+    "limit_excess",
+    "retime",
     "sample",
     "time_piece",
 ]

@@ -109,7 +109,7 @@ def _mission(*segments: str, extra: str = ""):
             "terrain.1 (stairs)",
             "run",
             "0.08 m",
-            "0.11 m",
+            "0.15 m",
         ),
         (
             "type: slope, length: 1, angle_deg: 30",

@@ -11,8 +11,8 @@ the feet down on the case floor among stones whose layout nobody planning the mo
 (DESIGN §3), and a loose stone against a lower leg is what the paper's robot met too (§V-B);
 the same holds while switching to or from sprawling, when the feet step onto the case. The
 case floor and walls stay forbidden. Legs must stay farther than the clearance from each other
-and from the body; shapes on the same body or on a parent and its child (a thigh and its shank, a hip
-and the body) are not compared, since their joint holds them together.
+and from the body; shapes on the same body or on a parent and its child (a thigh and its
+shank, a hip and the body) are not compared, since their joint holds them together.
 
 Two phases, so that the cost grows with the number of near pairs:
 

@@ -32,6 +32,7 @@ a solver failure (``solved`` False, ``failure`` naming the constraint) — never
 from __future__ import annotations
 
 import contextlib
+import ctypes
 import os
 from collections.abc import Iterator
 from dataclasses import dataclass
@@ -96,9 +97,16 @@ def _quiet_stdout() -> Iterator[None]:
         with open(os.devnull, "wb") as null:
             os.dup2(null.fileno(), 1)
             yield
+            _flush_c_stdio()  # the banner may still sit in C's buffer: drop it here
     finally:
         os.dup2(saved, 1)
         os.close(saved)
+
+
+def _flush_c_stdio() -> None:
+    """fflush(NULL): write out C stdio buffers (where qpOASES's banner waits)."""
+    with contextlib.suppress(OSError, AttributeError):  # no C library: nothing to flush
+        ctypes.CDLL(None).fflush(None)
 
 
 def tangent_directions(normals: np.ndarray, faces: int = _FACES) -> np.ndarray:
@@ -181,7 +189,8 @@ def _conic(layout: _Layout, batch: int) -> _Conic:
             {"printLevel": "none", "error_on_fail": False, "sparse": False, "nWSR": 5000},
         )
     function = solver if batch == 1 else solver.map(batch)
-    buffer, evaluate = function.buffer()
+    with _quiet_stdout():  # the buffer allocates qpOASES's memory, which prints the banner
+        buffer, evaluate = function.buffer()
     return _Conic(function, buffer, evaluate)
 
 

@@ -29,7 +29,7 @@ from quadc.terrain import Terrain
 #: law still accelerates the body a little, and the swing leg's own motion shifts the CoM.
 PLAN_MARGIN_EXTRA = 0.015
 #: Least clearance of a swinging foot sphere over the terrain's top [m].
-SWING_CLEARANCE = 0.05
+SWING_CLEARANCE = 0.06
 #: Longest hip–foot span a planted leg is given, as a fraction of its full reach [-]: Rule 2
 #: would stretch the legs on the lower level straight when one foot is up a step.
 SPAN_LIMIT_FRACTION = 0.93

@@ -25,8 +25,10 @@ from quadc.robot import Robot
 from quadc.terrain import Terrain
 
 #: Least horizontal distance from a foot centre to an edge or a hole's rim [m]: the foot
-#: sphere's radius plus this.
-EDGE_MARGIN = 0.03
+#: sphere's radius plus this. A planted foot rolls as its shank turns (up to ~2.5 cm over a
+#: stance of a whole stride, :class:`~quadc.gaits.motion.BodyMove`), so the margin covers
+#: that and still keeps the sphere a centimetre or two off a riser when it lifts.
+EDGE_MARGIN = 0.05
 
 
 def body_pose(robot: Robot, feet: np.ndarray) -> tuple[float, float]:

@@ -29,6 +29,8 @@ from quadc.robot import LEGS, pitch_quat
 CRAWL_STRIDE = 0.15
 #: Clearance of the lifted body and wheels over the worst-case terrain top [m].
 BODY_CLEARANCE = 0.025
+#: Least horizontal gap between a resting wheel's rim and an edge [m].
+WHEEL_EDGE_MARGIN = 0.03
 #: Closest a crawling foot comes to its hip, along x [m] (see :func:`crawl_to`).
 CRAWL_NEAR = 0.2
 #: Clearance of the feet in phase 4 over the worst-case top [m].
@@ -56,7 +58,7 @@ def _wheels_clear_of_edges(b: GaitBuilder, x: float) -> bool:
         np.array([[x, 0.0, z]]), pitch_quat(np.array([pitch])), np.zeros((1, 12))
     )
     centres = kin.wheels()[0]
-    r = b.robot.wheel_radius + 0.01
+    r = b.robot.wheel_radius + WHEEL_EDGE_MARGIN
     return not any(abs(c[0] - e.x) < r for c in centres for e in b.terrain.edges)
 
 

@@ -211,14 +211,18 @@ class BodyMove(Piece):
         rot = quat_to_matrix(pitch_quat(pitch))
         rolling = self.start.contacts.astype(float)[None, :, None] * robot.foot_radius
         feet = np.broadcast_to(self.start.feet, (base.shape[0], 4, 3)).copy()
-        for _ in range(self._ROLL_ITERATIONS):
+
+        def ik(feet: np.ndarray) -> np.ndarray:
             feet_in_base = np.einsum("mji,mkj->mki", rot, feet - base[:, None, :])
-            joints = solve_legs(robot, feet_in_base, self.start.knees, context=self.gait)
+            return solve_legs(robot, feet_in_base, self.start.knees, context=self.gait)
+
+        for _ in range(self._ROLL_ITERATIONS):
             turn = rotation_vector(
-                shank_rotations(robot, pitch, joints) @ np.swapaxes(self._rot0, -1, -2)[None]
+                shank_rotations(robot, pitch, ik(feet)) @ np.swapaxes(self._rot0, -1, -2)[None]
             )
             feet = self.start.feet + rolling * np.cross(turn, self.normals[None])
-        return feet, joints
+        # The joints are those of the feet returned, so that pieces join exactly.
+        return feet, ik(feet)
 
     def evaluate(self, robot: Robot, sigma: np.ndarray) -> PathPoints:
         base, pitch = self._pose(sigma)

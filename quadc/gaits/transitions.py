@@ -301,20 +301,28 @@ def from_sprawling(b: GaitBuilder, where: str) -> None:
 
 
 def resting_pose(b: GaitBuilder, x: float) -> tuple[float, float]:
-    """Base height and pitch of the body resting on its wheels with its centre at x."""
+    """Base height and pitch of the body resting on its wheels with its centre at x.
+
+    Each pair of wheels rests on the highest ground under its rims, looked for where the
+    wheels are once the body has pitched (a few centimetres from where they would be level).
+    """
     wheels = b.robot.wheel_in_base
     r = b.robot.wheel_radius
     front = [k for k in range(4) if wheels[k, 0] > 0]
     hind = [k for k in range(4) if wheels[k, 0] < 0]
-
-    def support(ks: list[int]) -> float:
-        xs = x + wheels[ks[0], 0] + np.linspace(-r, r, 9)
-        return float(b.terrain.height(xs).max())
-
-    hf, hh = support(front), support(hind)
-    span = float(wheels[front[0], 0] - wheels[hind[0], 0])
-    pitch = math.asin((hh - hf) / span)
     drop = resting_height(b.robot)
+    span = float(wheels[front[0], 0] - wheels[hind[0], 0])
+    pitch = 0.0
+    for _ in range(4):
+
+        def support(ks: list[int], pitch: float = pitch) -> float:
+            wx, wz = wheels[ks[0], 0], wheels[ks[0], 2]
+            centre = x + wx * math.cos(pitch) + wz * math.sin(pitch)
+            xs = centre + np.linspace(-r, r, 9)
+            return float(b.terrain.height(xs).max())
+
+        hf, hh = support(front), support(hind)
+        pitch = math.asin((hh - hf) / span)
     return (hf + hh) / 2 + drop * math.cos(pitch), pitch
 
 

@@ -75,7 +75,9 @@ def walk_to(
             return
         params: WalkParams = params_at(x)
         next_x = min(x + params.stride, goal_x)
-        _cycle_with_backtracking(b, intervals, next_x, params, knee_rule, before_swing)
+        _cycle_with_backtracking(
+            b, intervals, next_x, params, knee_rule, before_swing, mirrored=_cycle % 2 == 1
+        )
         if next_x >= goal_x - 1e-9:
             # Square the body over the feet by Rules 1 and 2: the walk ends at rest.
             base_z, pitch = body_pose(b.robot, b.stance.feet)
@@ -102,6 +104,9 @@ CYCLE_ORDERS = (
 )
 
 
+_MIRROR = {0: 1, 1: 0, 2: 3, 3: 2}  # LF<->RF, LH<->RH
+
+
 def _cycle_with_backtracking(
     b: GaitBuilder,
     intervals: list[tuple[float, float]],
@@ -109,11 +114,20 @@ def _cycle_with_backtracking(
     params: WalkParams,
     knee_rule: bool,
     before_swing: callable | None,  # type: ignore[valid-type]
+    *,
+    mirrored: bool = False,
 ) -> None:
-    """Move every leg once; on failure, start the cycle again in another leg order."""
+    """Move every leg once; on failure, start the cycle again in another leg order.
+
+    Every other cycle uses the mirror image of the orders (left and right legs swapped): a
+    cycle's first pair of swings twists the body about the vertical a little more than its
+    second (servo-held legs flex), and alternating the sides cancels that instead of letting
+    the heading drift by ~0.6° a cycle.
+    """
     saved = (len(b.pieces), b.stance, len(b.events))
     first: GaitError | None = None
-    for order in CYCLE_ORDERS:
+    orders = [tuple(_MIRROR[leg] for leg in o) for o in CYCLE_ORDERS] if mirrored else CYCLE_ORDERS
+    for order in orders:
         try:
             for leg in order:
                 _step(b, leg, intervals, next_x, params, knee_rule, before_swing)
