@@ -1,17 +1,19 @@
 """Time law: pieces → timed motion → samples at the mission's rate (DESIGN §1 data flow).
 
 Each piece of a gait is a geometric path between two stances at rest. It is timed rest to
-rest along its joint-space arc length λ (2-norm), with a trapezoidal speed profile λ̇(t) whose
-cruise speed ``c`` and acceleration ``α`` are chosen to minimise the piece's duration
-``T = Λ/c + c/α`` subject to, at every point of the path and for every coordinate ``k``
-(12 joints, base x y z, base pitch)::
+rest along its joint-space arc length λ (2-norm), time-optimally under, at every point of the
+path and for every coordinate ``k`` (12 joints, base x y z, base pitch)::
 
-    |q_k'| c <= v_k                       (speed)
-    |q_k'| α + |q_k''| c² <= a_k          (acceleration, with the path's curvature)
+    |q_k'| λ̇ <= v_k                        (speed)
+    |q_k' λ̈ + q_k'' λ̇²| <= a_k             (acceleration, with the path's curvature)
 
-where ' is d/dλ. The joint limits are the URDF velocity (15 rpm) and the documented joint
-acceleration limit (:class:`~quadc.limits.Thresholds`), each scaled by a safety factor so
-that the *sampled* table — which the checker differentiates numerically — stays inside them.
+where ' is d/dλ: a velocity limit curve, a forward pass that accelerates as hard as the limits
+allow and a backward pass that brakes in time (the classic phase-plane method). A path goes
+slowly only where it bends sharply — the top of a short, tall step — not all along.
+
+The joint limits are the URDF velocity (15 rpm) and the documented joint acceleration limit
+(:class:`~quadc.limits.Thresholds`), each scaled by a safety factor so that the *sampled*
+table — which the checker differentiates numerically — stays inside them.
 The base limits keep body moves quasi-static: body moves happen on four supports, where the
 support rectangle leaves at least ~0.1 m around the centre of mass, and a body acceleration
 of 1.5 m/s² moves the zero-moment point by a·z/g ≈ 0.07 m at most.
@@ -50,22 +52,22 @@ _COARSE = 33
 
 @dataclass(frozen=True)
 class TimedPiece:
-    """A piece with its trapezoidal time law.
+    """A piece with its time law.
 
     Attributes:
         piece: the geometric piece.
         sigma: grid of the piece's own parameter (M,).
         arc: joint-space arc length at the grid points (M,) [rad].
-        cruise: cruise speed along the arc [rad/s].
-        accel: acceleration along the arc [rad/s²].
+        times: time at the grid points (M,) [s], 0 at the start.
+        speeds: path speed λ̇ at the grid points (M,) [rad/s].
         duration: [s].
     """
 
     piece: Piece
     sigma: np.ndarray
     arc: np.ndarray
-    cruise: float
-    accel: float
+    times: np.ndarray
+    speeds: np.ndarray
     duration: float
 
     @property
@@ -73,34 +75,27 @@ class TimedPiece:
         return float(self.arc[-1])
 
     def arc_at(self, t: np.ndarray) -> np.ndarray:
-        """Arc length travelled after time t (M,) of the piece [rad]."""
-        t = np.clip(t, 0.0, self.duration)
+        """Arc length travelled after time t (M,) of the piece [rad].
+
+        Between grid points the path acceleration is constant (the passes assume it), so the
+        arc is exactly quadratic in time there: λ = λ_i + v_i τ + u_i τ² / 2. This keeps the
+        speed continuous, which the sampled table's second differences need.
+        """
+        t = np.clip(np.asarray(t, dtype=float), 0.0, self.duration)
         if self.duration == 0.0:
             return np.zeros_like(t)
-        length, c, a = self.length, self.cruise, self.accel
-        t_acc = c / a
-        if 2 * t_acc >= self.duration:  # triangle: the cruise speed is never reached
-            half = self.duration / 2
-            peak = a * half
-            return (
-                np.where(t <= half, 0.5 * a * t**2, length - 0.5 * a * (self.duration - t) ** 2)
-                if peak > 0
-                else t * 0
-            )
-        return np.where(
-            t <= t_acc,
-            0.5 * a * t**2,
-            np.where(
-                t >= self.duration - t_acc,
-                length - 0.5 * a * (self.duration - t) ** 2,
-                0.5 * a * t_acc**2 + c * (t - t_acc),
-            ),
-        )
+        i = np.clip(np.searchsorted(self.times, t, side="right") - 1, 0, self.times.size - 2)
+        span = self.times[i + 1] - self.times[i]
+        tau = t - self.times[i]
+        v0 = self.speeds[i]
+        v1 = self.speeds[i + 1]
+        u = np.where(span > 0, (v1 - v0) / np.where(span > 0, span, 1.0), 0.0)
+        return np.minimum(self.arc[i] + v0 * tau + 0.5 * u * tau * tau, self.arc[i + 1])
 
     def sigma_at(self, t: np.ndarray) -> np.ndarray:
         """The piece's parameter σ at time t of the piece."""
         if self.length == 0.0:
-            return np.where(t >= self.duration, 1.0, 0.0)
+            return np.where(np.asarray(t) >= self.duration, 1.0, 0.0)
         return np.interp(self.arc_at(t), self.arc, self.sigma)
 
 
@@ -127,7 +122,8 @@ def time_piece(robot: Robot, piece: Piece, joint_accel: float, scale: float = 1.
     q = _coordinates(piece.evaluate(robot, coarse))
     rough = float(np.linalg.norm(np.diff(q[:, :12], axis=0), axis=1).sum())
     if rough == 0.0 and np.abs(np.diff(q, axis=0)).max() == 0.0:
-        return TimedPiece(piece, coarse, np.zeros(_COARSE), 1.0, 1.0, 0.0)
+        zeros = np.zeros(_COARSE)
+        return TimedPiece(piece, coarse, zeros, zeros, zeros, 0.0)
     m = int(np.clip(np.ceil(rough / _GRID_STEP), 2 * _COARSE, 4000)) + 1
     sigma = np.linspace(0.0, 1.0, m)
     q = _coordinates(piece.evaluate(robot, sigma))
@@ -138,29 +134,52 @@ def time_piece(robot: Robot, piece: Piece, joint_accel: float, scale: float = 1.
     d1 = np.gradient(q, arc, axis=0)
     d2 = np.gradient(d1, arc, axis=0)
     speed, accel = _limits(robot, joint_accel, scale)
-    a1 = np.abs(d1)
+    a1 = np.maximum(np.abs(d1), 1e-12)
     a2 = np.abs(d2)
-    c_max = float(np.min(speed / np.maximum(a1.max(axis=0), 1e-12)))
-    c_max = min(c_max, float(np.min(np.sqrt(accel / np.maximum(a2.max(axis=0), 1e-12)))) * 0.999)
-    length = float(arc[-1])
-    best = None
-    for c in np.linspace(c_max / 40, c_max, 40):
-        room = accel[None, :] - a2 * c * c
-        if (room <= 0).any():
-            continue
-        alpha = float(np.min(room / np.maximum(a1, 1e-12)))
-        if alpha <= 0:
-            continue
-        if c * c / alpha >= length:  # triangle profile: peak sqrt(length·α) < c
-            duration = 2 * np.sqrt(length / alpha)
-        else:
-            duration = length / c + c / alpha
-        if best is None or duration < best[0] - 1e-12:
-            best = (duration, float(c), alpha)
-    if best is None:  # pragma: no cover - c_max/40 always leaves room
-        raise RuntimeError("time law: no admissible speed")
-    duration, c, alpha = best
-    return TimedPiece(piece, sigma, arc, c, alpha, float(duration))
+    # Velocity limit curve: speed, and the curvature term alone, at every grid point.
+    vlc = np.minimum((speed / a1).min(axis=1), np.sqrt(accel / np.maximum(a2, 1e-12)).min(axis=1))
+    x_max = (0.98 * vlc) ** 2
+    # Path acceleration bound at x = λ̇²: |q_k' u + q_k'' x| <= a_k for every coordinate holds
+    # when |u| <= min_k (a_k - |q_k''| x) / |q_k'|. Only coordinates that move matter: under the
+    # velocity limit curve a_k - |q_k''| x >= 4 % of a_k, so a coordinate with a tiny slope
+    # never binds.
+    moving = a1 >= 1e-3 * a1.max(axis=1, keepdims=True)
+    terms = [
+        (tuple((accel[m] / a1[i, m]).tolist()), tuple((a2[i, m] / a1[i, m]).tolist()))
+        for i, m in enumerate(moving)
+    ]
+    step = np.diff(arc)
+    x = _passes(x_max.tolist(), terms, step.tolist())
+    v = np.sqrt(x)
+    dt = 2.0 * step / np.maximum(v[1:] + v[:-1], 1e-12)
+    times = np.concatenate([[0.0], np.cumsum(dt)])
+    return TimedPiece(piece, sigma, arc, times, v, float(times[-1]))
+
+
+def _passes(
+    x_max: list[float],
+    terms: list[tuple[tuple[float, ...], tuple[float, ...]]],
+    step: list[float],
+) -> np.ndarray:
+    """Forward (accelerate) and backward (brake) passes over the grid, rest at both ends.
+
+    x = λ̇² at the grid points; between points the path acceleration u is constant, so
+    x₊ = x + 2 u Δλ, with |u| <= min_k (A_k - B_k x) at the point (see :func:`time_piece`).
+    """
+
+    def room(i: int, x: float) -> float:
+        a, b = terms[i]
+        return max(min(ak - bk * x for ak, bk in zip(a, b, strict=True)), 0.0)
+
+    n = len(x_max)
+    x = [0.0] * n
+    for i in range(n - 1):
+        x[i + 1] = min(x_max[i + 1], x[i] + 2.0 * step[i] * room(i, x[i]))
+    x[-1] = 0.0
+    for i in range(n - 2, -1, -1):
+        x[i] = min(x[i], x[i + 1] + 2.0 * step[i] * room(i + 1, x[i + 1]))
+    x[0] = 0.0
+    return np.array(x)
 
 
 @dataclass(frozen=True)
@@ -282,7 +301,7 @@ def limit_excess(samples: Samples, robot: Robot, joint_accel: float) -> np.ndarr
 
 
 def retime(
-    robot: Robot, timed: list[TimedPiece], rate_hz: int, joint_accel: float, rounds: int = 6
+    robot: Robot, timed: list[TimedPiece], rate_hz: int, joint_accel: float, rounds: int = 10
 ) -> Samples:
     """Sample the timed pieces; re-time, more gently, any piece whose samples break a limit.
 
@@ -299,7 +318,8 @@ def retime(
         if bad.size == 0:
             break
         rows = np.unique(np.clip(np.concatenate([bad - 1, bad, bad + 1]), 0, samples.time.size - 1))
-        hit = {int(k) for k in samples.piece_index[rows] if k >= 0}
+        hit = {int(k) + d for k in samples.piece_index[rows] if k >= 0 for d in (-1, 0, 1)}
+        hit = {k for k in hit if 0 <= k < len(samples.pieces)}
         kept = [t for t in timed if t.duration > 0.0] or timed[:1]
         for k in hit:
             original = timed.index(kept[k])

@@ -33,6 +33,9 @@ SWING_CLEARANCE = 0.06
 #: Longest hip–foot span a planted leg is given, as a fraction of its full reach [-]: Rule 2
 #: would stretch the legs on the lower level straight when one foot is up a step.
 SPAN_LIMIT_FRACTION = 0.93
+#: How far a foot sphere may seem to dip into the surface at its own foothold [m]: a rolled
+#: foot resting on a kink, measured at a finite number of points (the check allows 2 mm).
+FOOTHOLD_TOLERANCE = 5e-4
 #: Samples of a piece at which balance and clearance are evaluated.
 _PROBE = np.linspace(0.0, 1.0, 17)
 #: Samples at which a piece is checked for reach and joint limits before it is accepted.
@@ -230,7 +233,7 @@ class GaitBuilder:
             short = np.where(
                 far,
                 clearance - self.sphere_gap(path),
-                -1e-9 - self.sphere_gap(path, self.terrain.height),
+                -FOOTHOLD_TOLERANCE - self.sphere_gap(path, self.terrain.height),
             )
             worst = max(worst, float(short.max()))
         return worst

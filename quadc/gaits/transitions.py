@@ -204,6 +204,7 @@ def switch_knees(b: GaitBuilder, wanted: np.ndarray, where: str) -> None:
         return
     target = configuration_of(wanted)
     b.events.append((float(b.stance.base[0]), f"switch to {target}"))
+    square_feet(b, where)
     for leg in LEG_ORDER:
         if b.stance.knees[leg] == wanted[leg]:
             continue
@@ -221,6 +222,27 @@ def switch_knees(b: GaitBuilder, wanted: np.ndarray, where: str) -> None:
         done = np.array_equal(b.stance.knees, wanted)
         b.stance = b.stance.with_(configuration=target if done else "switching")
     b.stance = b.stance.with_(configuration=target)
+
+
+#: How far a foot may stand from under its hip before a switch squares it [m].
+SQUARE_TOLERANCE = 0.04
+
+
+def square_feet(b: GaitBuilder, where: str) -> None:
+    """Step the feet under their hips (around their mean x) before knees are flipped.
+
+    A switch that interrupts a gait cycle finds the feet staggered; flipping a knee then
+    stands the robot on a narrow triangle that loads one knee with most of the weight — more
+    than position-controlled legs can hold, although a clever force distribution (the check's
+    QP) could. Under the hips each flip stands on a right triangle of the other three feet.
+    """
+    centre = float(b.stance.feet[:, 0].mean())
+    targets = b.stance.feet.copy()
+    for leg in range(4):
+        home = b.hip_x(leg, centre)
+        if abs(b.stance.feet[leg, 0] - home) > SQUARE_TOLERANCE:
+            targets[leg] = b.safe_foot(leg, home, where)
+    _step_feet(b, targets, where, b.stance.configuration)
 
 
 def flip_leg(b: GaitBuilder, leg: int, where: str) -> None:
