@@ -47,7 +47,25 @@ def default_urdf() -> Path:
 
 
 def _axis_rotation(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
-    """Rotation matrices (N, 3, 3) about a unit ``axis`` by ``angle`` (N,), Rodrigues."""
+    """Rotation matrices (N, 3, 3) about a unit ``axis`` by ``angle`` (N,), Rodrigues.
+
+    Coordinate axes (every joint of THU-QUAD II) are filled in directly, which is several
+    times faster than the general formula and gives the same matrices.
+    """
+    unit = np.flatnonzero(np.abs(axis) == 1.0)
+    if unit.size == 1 and np.count_nonzero(axis) == 1:
+        k = int(unit[0])
+        sign = float(axis[k])
+        c = np.cos(angle)
+        s = sign * np.sin(angle)
+        out = np.zeros((angle.shape[0], 3, 3))
+        i, j = [(1, 2), (2, 0), (0, 1)][k]
+        out[:, k, k] = 1.0
+        out[:, i, i] = c
+        out[:, j, j] = c
+        out[:, i, j] = -s
+        out[:, j, i] = s
+        return out
     x, y, z = axis
     k = np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
     s = np.sin(angle)[:, None, None]
@@ -372,6 +390,18 @@ class Robot:
             positions[f"{leg}_FOOT"] = parent_p + parent_r @ geo.foot_in_shank
             rotations[f"{leg}_FOOT"] = parent_r
         return Kinematics(positions, rotations, axes)
+
+    def shank_rotations(self, quat_base_to_world: np.ndarray, joints: np.ndarray) -> np.ndarray:
+        """World orientation of each leg's shank (and foot) (N, 4, 3, 3), without positions."""
+        rot_base = quat_to_matrix(np.atleast_2d(quat_base_to_world))
+        joints = np.atleast_2d(np.asarray(joints, dtype=float))
+        out = np.empty((joints.shape[0], 4, 3, 3))
+        for i, leg in enumerate(LEGS):
+            r = rot_base
+            for j, name in enumerate(self.legs[leg].joints):
+                r = r @ _axis_rotation(self._axes[name], joints[:, 3 * i + j])
+            out[:, i] = r
+        return out
 
     def com(self, kin: Kinematics) -> np.ndarray:
         """Centre of mass (N, 3) of the whole robot [m]."""

@@ -13,7 +13,6 @@ from quadc.trajectory import Trajectory
 from tests.check_tables import (
     damaged,
     flat_terrain,
-    kinds,
     mission,
     shift_table,
     slope_mission_text,
@@ -115,17 +114,38 @@ def contacts_check(table: Trajectory) -> list[Violation]:
     return contact.check(CheckContext(table, flat_terrain(), packaged_robot())).violations
 
 
-def test_laid_stones_are_solid_for_the_shanks() -> None:
+def _on_stones(stone_size: float):
+    stones = mission(
+        "schema_version: 1\nterrain:\n  - {type: flat, length: 0.5}\n"
+        f"  - {{type: stones, length: 1.5, height: 0.01, stone_size: {stone_size}, seed: 3}}\n"
+        "  - {type: flat, length: 1.0}\n"
+    )
+    table = shift_table()
+    on_floor = damaged(table, base_position=table.base_position + [1.25, 0.0, 0.01])
+    return run_checks(on_floor, Terrain.from_mission(stones), packaged_robot())
+
+
+def test_loose_stones_may_touch_the_shank_of_a_foot_on_the_case() -> None:
+    # Feet planted on the case floor among 8 cm stones: the shanks meet stones nobody can know.
+    report = _on_stones(0.08)
+    assert report.ok, [v.message for v in report.violations]
+
+
+def test_laid_stones_are_solid_for_the_thighs_and_the_case_floor_for_all() -> None:
+    # The body sunk 0.3 m over the stones: thighs among the stones collide, foot on the case or
+    # not; shanks collide with the case floor, but never count a loose stone.
     stones = mission(
         "schema_version: 1\nterrain:\n  - {type: flat, length: 0.5}\n"
         "  - {type: stones, length: 1.5, height: 0.01, stone_size: 0.08, seed: 3}\n"
         "  - {type: flat, length: 1.0}\n"
     )
     table = shift_table()
-    on_floor = damaged(table, base_position=table.base_position + [1.25, 0.0, 0.01])
-    report = run_checks(on_floor, Terrain.from_mission(stones), packaged_robot())
-    assert kinds(report) == {"collision"}  # the loaded feet among the stones are fine
-    assert all("stone of terrain.1" in v.message for v in report.violations)
+    sunk = damaged(table, base_position=table.base_position + [1.25, 0.0, -0.3])
+    report = run_checks(sunk, Terrain.from_mission(stones), packaged_robot())
+    hits = [v.message for v in report.violations if v.kind == "collision"]
+    assert any("_THIGH" in m for m in hits)
+    shanks = [m for m in hits if "_SHANK" in m]
+    assert shanks and not any("stone of" in m for m in shanks)
 
 
 def test_a_slope_is_measured_on_its_pitched_box() -> None:

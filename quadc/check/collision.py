@@ -6,13 +6,13 @@ thighs, shanks — must stay farther than :attr:`~quadc.limits.Thresholds.cleara
 touching counts) from the solid terrain (sand at its unloaded rim, the laid stones), and the
 body and its wheels must not come closer than it at other times; merely touching is the
 contact check's business there, which knows lift-off and touch-down (the sample where the
-wheels leave the ground). While sprawling, a shank may also touch a laid stone: crawling puts
-the feet down on the case floor among stones whose layout nobody planning the motion can know
-(DESIGN §3), and a loose stone against a lower leg is what the paper's robot met too (§V-B);
-the same holds while switching to or from sprawling, when the feet step onto the case. The
-case floor and walls stay forbidden. Legs must stay farther than the clearance from each other
-and from the body; shapes on the same body or on a parent and its child (a thigh and its
-shank, a hip and the body) are not compared, since their joint holds them together.
+wheels leave the ground). A shank whose foot stands over a stones case may also touch a laid
+stone: the foot goes down to the case floor among stones whose layout nobody planning the
+motion can know (DESIGN §3), and a loose stone against a lower leg is what the paper's robot
+met too (§V-B). The case floor and walls stay forbidden. Legs must stay farther than the
+clearance from each other and from the body; shapes on the same body or on a parent and its
+child (a thigh and its shank, a hip and the body) are not compared, since their joint holds
+them together.
 
 Two phases, so that the cost grows with the number of near pairs:
 
@@ -37,6 +37,7 @@ import numpy as np
 from quadc.check.context import CheckContext
 from quadc.check.geometry import BoxSet, Placement, RobotGeometry
 from quadc.check.violation import CheckResult, Violation, grouped
+from quadc.robot import LEGS
 
 KINDS = ("collision",)
 
@@ -363,12 +364,13 @@ def check(ctx: CheckContext) -> CheckResult:
     terrain = _Terrain(ctx, cutoff)
     violations: list[Violation] = []
 
-    sprawling = np.isin(ctx.trajectory.configuration, ("sprawling", "switching"))
+    on_stones = ctx.terrain.kind(ctx.feet[..., 0].ravel()).reshape(ctx.n, 4) == "stones"
     for g in np.concatenate([terrain.legs, terrain.body]).tolist():
         shape = geom.shapes[g]
         d = terrain.distance[:, g]
         if shape.link.endswith("_SHANK"):
-            d = np.where(sprawling & terrain.stone[:, g], np.inf, d)
+            foot_on_stones = on_stones[:, LEGS.index(shape.leg)]
+            d = np.where(foot_on_stones & terrain.stone[:, g], np.inf, d)
 
         def message(
             k: int, g: int = g, d: np.ndarray = d, link: str = shape.link, leg: str = shape.leg

@@ -165,15 +165,20 @@ class GaitBuilder:
 
         Link axes are sampled from the hip to the knee and on to where the shank's cylinder
         ends above the foot, each point allowed its link's radius. The terrain is its top
-        (sand's rim, the largest stone), except for shanks while sprawling or switching to or
-        from it, which may meet a loose stone (the checker allows it; DESIGN §3): for them only
-        the case floor counts.
+        (sand's rim, the largest stone), except for shanks over a stones case, which may meet
+        a loose stone: for them only the case floor counts.
         """
         sigma = np.linspace(0.0, 1.0, 25)
         points = piece.evaluate(self.robot, sigma)
         kin = self.robot.kinematics(points.base, pitch_quat(points.pitch), points.joints)
-        sprawled = piece.configuration in ("sprawling", "switching")
-        shank_surface = self.terrain.height if sprawled else self.terrain.top
+
+        def shank_surface(x: np.ndarray) -> np.ndarray:
+            # Over a stones case only its floor: loose stones may touch the shank of a foot
+            # that reaches for that floor (the checker allows it; DESIGN §3).
+            return np.where(
+                self.terrain.kind(x) == "stones", self.terrain.height(x), self.terrain.top(x)
+            )
+
         worst = np.inf
         s = np.linspace(0.0, 1.0, 7)[None, :, None]
         shank_end = 1.0 - self.robot.foot_radius / self.robot.legs["LF"].shank

@@ -90,7 +90,11 @@ class PathPoints:
 
 
 class Piece:
-    """A path from ``start`` to ``end`` (both at rest), evaluated exactly at any σ."""
+    """A path from ``start`` to ``end`` (both at rest), evaluated exactly at any σ.
+
+    Subclasses implement ``_evaluate``; :meth:`evaluate` remembers the answers for the few
+    small σ grids the planner asks for again and again (balance, reach, clearance).
+    """
 
     start: Stance
     end: Stance
@@ -99,7 +103,17 @@ class Piece:
     #: Feet that travel during the piece (unloaded in between).
     moving: np.ndarray = np.zeros(4, dtype=bool)
 
-    def evaluate(self, robot: Robot, sigma: np.ndarray) -> PathPoints:  # pragma: no cover
+    def evaluate(self, robot: Robot, sigma: np.ndarray) -> PathPoints:
+        sigma = np.asarray(sigma, dtype=float)
+        if sigma.shape[0] > _MEMO_POINTS:
+            return self._evaluate(robot, sigma)
+        memo = self.__dict__.setdefault("_memo", {})
+        key = (id(robot), sigma.tobytes())
+        if key not in memo:
+            memo[key] = self._evaluate(robot, sigma)
+        return memo[key]
+
+    def _evaluate(self, robot: Robot, sigma: np.ndarray) -> PathPoints:  # pragma: no cover
         raise NotImplementedError
 
     def flags(self, sigma: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -117,6 +131,10 @@ class Piece:
         body[at_start] = self.start.body_contact
         body[at_end] = self.end.body_contact
         return contacts, body
+
+
+#: Grids up to this many points are remembered by :meth:`Piece.evaluate`.
+_MEMO_POINTS = 80
 
 
 def _smooth(sigma: np.ndarray) -> np.ndarray:
@@ -143,9 +161,7 @@ def rotation_vector(rot: np.ndarray) -> np.ndarray:
 
 def shank_rotations(robot: Robot, pitch: np.ndarray, joints: np.ndarray) -> np.ndarray:
     """World orientation of each leg's shank (and foot) (M, 4, 3, 3)."""
-    quat = pitch_quat(np.atleast_1d(pitch))
-    kin = robot.kinematics(np.zeros((quat.shape[0], 3)), quat, np.atleast_2d(joints))
-    return np.stack([kin.rotations[f"{leg}_SHANK"] for leg in LEGS], axis=1)
+    return robot.shank_rotations(pitch_quat(np.atleast_1d(pitch)), joints)
 
 
 class BodyMove(Piece):
@@ -168,7 +184,7 @@ class BodyMove(Piece):
             kept at σ = 0; in between the body is off its wheels unless both ends rest).
     """
 
-    _ROLL_ITERATIONS = 4
+    _ROLL_ITERATIONS = 3  # each pass cuts the error ~20×: 3 leave ~10 µm of a 2.5 cm roll
 
     def __init__(
         self,
@@ -224,7 +240,7 @@ class BodyMove(Piece):
         # The joints are those of the feet returned, so that pieces join exactly.
         return feet, ik(feet)
 
-    def evaluate(self, robot: Robot, sigma: np.ndarray) -> PathPoints:
+    def _evaluate(self, robot: Robot, sigma: np.ndarray) -> PathPoints:
         base, pitch = self._pose(sigma)
         _, joints = self._solve(robot, sigma)
         contacts, body = self.flags(sigma)
@@ -297,7 +313,7 @@ class FeetMove(Piece):
             feet[:, leg] = bezier(curve, s)
         return feet
 
-    def evaluate(self, robot: Robot, sigma: np.ndarray) -> PathPoints:
+    def _evaluate(self, robot: Robot, sigma: np.ndarray) -> PathPoints:
         m = sigma.shape[0]
         feet = self.foot_paths(sigma)
         rot = quat_to_matrix(self.start.quat[None])[0]
@@ -347,7 +363,7 @@ class JointMove(Piece):
             contacts=start.contacts if contacts is None else np.asarray(contacts),
         )
 
-    def evaluate(self, robot: Robot, sigma: np.ndarray) -> PathPoints:
+    def _evaluate(self, robot: Robot, sigma: np.ndarray) -> PathPoints:
         s = _smooth(sigma)
         m = s.shape[0]
         joints = self.q0 + np.outer(s, self.q1 - self.q0)

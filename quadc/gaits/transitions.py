@@ -285,14 +285,15 @@ def to_sprawling(b: GaitBuilder, where: str) -> None:
     if b.stance.configuration != Configuration.OUTWARD.value:
         raise GaitError(where, "sprawling is reached from outward_standing only (Fig. 7)")
     b.events.append((float(b.stance.base[0]), "switch to sprawling"))
-    b.stance = b.stance.with_(configuration="switching")
     x = float(b.stance.base[0])
     targets = b.stance.feet.copy()
     for leg in range(4):
         geo = b.robot.legs[LEGS[leg]]
         reach = SPRAWL_REACH_FRACTION * (geo.thigh + geo.shank)
         targets[leg] = b.safe_foot(leg, b.hip_x(leg, x) + geo.end * reach, where)
-    _step_feet(b, targets, where, "switching")
+    # Stepping the feet out is walking in a non-standard outward_standing; the switch itself
+    # is the lowering onto the wheels.
+    _step_feet(b, targets, where, Configuration.OUTWARD.value)
     rest_z, rest_pitch = resting_pose(b, x)
     b.move_body(
         np.array([x, 0.0, rest_z]),

@@ -1,0 +1,159 @@
+"""quadc compile as a library: every reference mission compiles, checks clean and follows the
+paper's configuration rules where its terrain asks for them."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from quadc.check import run_checks
+from quadc.compiler import compile_mission
+from quadc.exceptions import CapabilityError
+from quadc.io.csv import csv_bytes, parse_csv
+from quadc.mission import parse_mission
+from quadc.summary import configuration_sequence
+from tests.missions import REFERENCE, compiled
+
+
+def test_there_are_reference_missions():
+    assert {
+        "doorsill_stairs",
+        "stairs_slope",
+        "sand_stones",
+        "gap",
+        "stairs_down",
+        "slopes",
+        "course",
+    } <= set(REFERENCE)
+
+
+@pytest.mark.parametrize("name", REFERENCE)
+def test_every_reference_mission_compiles_and_checks_clean(name):
+    result = compiled(name)
+    assert result.report.ok, [v.message for v in result.report.violations[:5]]
+    traj = result.trajectory
+    assert np.isfinite(traj.joints).all() and np.isfinite(traj.base_position).all()
+    assert traj.gait[0] == "stand" and traj.gait[-1] == "stand"
+    rest = (
+        np.abs(np.diff(traj.joints[:3], axis=0)).max(),
+        np.abs(np.diff(traj.joints[-3:], axis=0)).max(),
+    )
+    assert max(rest) == 0.0  # the first and last rows are at rest
+    # The body ends at the goal with its feet under it.
+    assert traj.base_position[-1, 0] == pytest.approx(result.terrain.goal_x, abs=1e-9)
+    summary = result.report.summary
+    assert summary["min_stability_margin"] >= result.mission.limits.stability_margin
+    assert summary["max_torque_fraction"] <= 1.0 and summary["max_speed_fraction"] <= 1.0
+
+
+def test_a_table_read_back_checks_the_same():
+    result = compiled("gap")
+    table = parse_csv(csv_bytes(result.trajectory), "gap.csv")
+    again = run_checks(table, result.terrain, result.robot, result.mission.limits)
+    assert again.ok
+    assert again.summary["max_torque_fraction"] == pytest.approx(
+        result.report.summary["max_torque_fraction"], abs=1e-12
+    )
+
+
+def _labels_over(result, segment_type: str, which: str = "configuration") -> set[str]:
+    """Labels of the samples whose body centre is over the segments of a type."""
+    traj = result.trajectory
+    x = traj.base_position[:, 0]
+    labels = getattr(traj, which)
+    found: set[str] = set()
+    for placed in result.terrain.placed:
+        if placed.segment.type == segment_type:
+            over = (x > placed.x0) & (x < placed.x1)
+            found |= set(labels[over].tolist())
+    return found
+
+
+def test_doorsill_then_stairs_follows_fig_15():
+    """Backward, outward when the front feet are on the sill, forward when the hind feet
+    are, backward again before the stairs (paper §V-A, Fig. 15)."""
+    result = compiled("doorsill_stairs")
+    assert configuration_sequence(result.trajectory) == [
+        "backward_standing",
+        "outward_standing",
+        "forward_standing",
+        "backward_standing",
+    ]
+    assert _labels_over(result, "stairs") <= {"backward_standing", "switching"}
+    assert _labels_over(result, "stairs", "gait") <= {"climbing"}
+
+
+def test_stairs_then_slope_down_follows_fig_17():
+    """Backward up the stairs, forward on the platform for the slope down, no U-turn."""
+    result = compiled("stairs_slope")
+    sequence = configuration_sequence(result.trajectory)
+    assert sequence[0] == "backward_standing" and sequence[-1] == "forward_standing"
+    assert _labels_over(result, "stairs") <= {"backward_standing"}
+    assert _labels_over(result, "slope") == {"forward_standing"}
+    yaw = 2 * np.arctan2(result.trajectory.base_quat[:, 2], result.trajectory.base_quat[:, 3])
+    assert np.abs(yaw).max() == 0.0  # no U-turn: the body never turns
+    assert np.all(np.diff(result.trajectory.base_position[:, 0]) > -0.05)
+
+
+def test_slopes_bend_the_knees_downhill():
+    result = compiled("slopes")
+    traj = result.trajectory
+    x = traj.base_position[:, 0]
+    for placed in result.terrain.placed:
+        if placed.segment.type != "slope":
+            continue
+        over = (x > placed.x0 + 0.4) & (x < placed.x1 - 0.4)  # the whole body on the slope
+        want = "backward_standing" if placed.segment.rise > 0 else "forward_standing"
+        assert set(traj.configuration[over].tolist()) == {want}
+
+
+def test_sand_is_walked_and_stones_are_crawled_sprawling():
+    """§V-B: the walking gait with a higher swing on sand, sprawling and crawling on stones."""
+    result = compiled("sand_stones")
+    assert _labels_over(result, "stones") <= {"sprawling", "switching"}
+    assert "crawling" in _labels_over(result, "stones", "gait")
+    assert _labels_over(result, "sand", "gait") <= {"walking", "transition"}
+    assert "sprawling" not in _labels_over(result, "sand")
+    sequence = configuration_sequence(result.trajectory)
+    assert sequence.index("outward_standing") < sequence.index("sprawling")  # Fig. 7
+    sand = next(s for s in result.plan.segments if s.segment.type == "sand")
+    flat = next(s for s in result.plan.segments if s.segment.type == "flat")
+    assert sand.clearance > flat.clearance  # "increased leg-swing height"
+
+
+def test_stairs_down_bend_the_knees_forward():
+    result = compiled("stairs_down")
+    x = result.trajectory.base_position[:, 0]
+    down = next(
+        p for p in result.terrain.placed if p.segment.type == "stairs" and p.segment.rise < 0
+    )
+    over = (x > down.x0 + 0.2) & (x < down.x1 - 0.2)
+    assert set(result.trajectory.configuration[over].tolist()) == {"forward_standing"}
+
+
+def test_a_gap_is_crossed_with_footholds_on_both_sides():
+    result = compiled("gap")
+    traj = result.trajectory
+    kin = result.robot.kinematics(traj.base_position, traj.base_quat, traj.joints)
+    feet = kin.feet()
+    hole = result.terrain.holes[0]
+    for leg in range(4):
+        planted = feet[traj.contacts[:, leg], leg, 0]
+        assert not ((planted > hole[0]) & (planted < hole[1])).any()
+        assert (planted < hole[0]).any() and (planted > hole[1]).any()
+
+
+def test_compiling_twice_gives_identical_tables():
+    first = csv_bytes(compiled("gap").trajectory)
+    again = csv_bytes(compile_mission(compiled("gap").mission).trajectory)
+    assert first == again
+
+
+def test_a_mission_beyond_reach_fails_naming_the_segment():
+    text = (
+        "schema_version: 1\nterrain:\n  - {type: flat, length: 1.0}\n"
+        "  - {type: doorsill, height: 0.5, depth: 0.2}\n"
+    )
+    with pytest.raises(CapabilityError) as info:
+        compile_mission(parse_mission(text, "high.yaml"))
+    assert "terrain.1 (doorsill)" in str(info.value) and "high.yaml:4" in str(info.value)
