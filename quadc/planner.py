@@ -22,9 +22,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+import numpy as np
+
 from quadc.configurations import SPRAWL_REACH_FRACTION, Configuration
 from quadc.gaits.builder import SWING_CLEARANCE
 from quadc.gaits.crawling import CRAWL_STRIDE
+from quadc.gaits.transitions import SPREAD
 from quadc.gaits.walking import WalkParams
 from quadc.mission import Doorsill, Gap, Mission, Sand, Segment, Slope, Stairs, Stones
 from quadc.robot import Robot
@@ -46,6 +49,9 @@ LOOK_BEHIND = 0.55
 LOOK_AHEAD = 0.75
 #: Clearance between the sprawled feet and the stones case when switching [m].
 SPRAWL_MARGIN = 0.07
+#: Least distance from a foot to an edge for the shank, sloping down to it from a knee that
+#: overhangs the edge, to clear a stones case or a sand rim [m].
+SHANK_EDGE_CLEARANCE = 0.12
 
 
 @dataclass(frozen=True)
@@ -147,15 +153,15 @@ def make_plan(mission: Mission, terrain: Terrain, robot: Robot) -> Plan:
         if z1 <= x or z0 >= goal:
             continue
         enter, leave = z0 - sprawl_offset, z1 + sprawl_offset
-        # The switch to outward_standing bends the hind knees backward, a thigh's length behind
-        # the hind feet, which stand a hip's offset behind the body: keep them clear of the last
-        # edge before the stones if the flat allows — the sprawled front feet may then reach
-        # onto the case, but the body, lowered onto its wheels, must not overhang it.
+        # Where the robot goes down onto its wheels: its feet then stand SPREAD beyond the
+        # hips, and each shank slopes from a knee out beyond its foot down to it, so a foot
+        # must keep SHANK_EDGE_CLEARANCE from the case ahead and from the last edge behind.
+        # The sprawled feet, moved through the air, may land on the case or the sand.
+        offset = hip_x + SPREAD + SHANK_EDGE_CLEARANCE
+        latest = z0 - offset
         behind = [e.x for e in terrain.edges if e.x < z0 - 1e-9]
-        if behind:
-            clear = behind[-1] + hip_x + 2 * leg.thigh
-            latest = z0 - robot.body_size[0] / 2 - SPRAWL_MARGIN
-            enter = max(enter, min(clear, latest))
+        earliest = behind[-1] + offset if behind else -np.inf
+        enter = latest if latest >= earliest else 0.5 * (latest + earliest)
         if configuration is not Configuration.SPRAWLING:
             if enter > x:
                 plan.actions.append(Action("walk", enter))

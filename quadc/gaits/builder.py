@@ -36,6 +36,11 @@ SPAN_LIMIT_FRACTION = 0.93
 #: How far a foot sphere may seem to dip into the surface at its own foothold [m]: a rolled
 #: foot resting on a kink, measured at a finite number of points (the check allows 2 mm).
 FOOTHOLD_TOLERANCE = 5e-4
+#: Largest joint torque, as a fraction of the effort limit, the planner accepts on three feet
+#: with the load each foot carries by geometry alone (no help from friction) [-]. The check's
+#: QP finds the best force distribution; position-controlled legs do not, so the planner
+#: leaves this much room.
+PLAN_TORQUE_FRACTION = 0.85
 #: Samples of a piece at which balance and clearance are evaluated.
 _PROBE = np.linspace(0.0, 1.0, 17)
 #: Samples at which a piece is checked for reach and joint limits before it is accepted.
@@ -219,6 +224,39 @@ class GaitBuilder:
         k = int(np.argmin(margins))
         return Balance(float(margins[k]), float(_PROBE[k]))
 
+    def tripod_torque_fraction(self, piece: Piece, support: np.ndarray) -> float:
+        """Largest |τ|/τmax along a piece standing on three feet, loads by geometry alone.
+
+        On three point feet the vertical loads are fixed by the CoM's barycentric coordinates
+        in their triangle; with no tangential forces τ = g(q) - Σ Jᵀ f for those loads. This is
+        what stiff position-controlled legs produce, not the friction-aided optimum the
+        check's QP finds.
+        """
+        from quadc.check.statics import contact_jacobians, contact_points
+
+        legs = np.flatnonzero(support)
+        if legs.size != 3:
+            return 0.0
+        points = piece.evaluate(self.robot, _PROBE)
+        quat = pitch_quat(points.pitch)
+        kin = self.robot.kinematics(points.base, quat, points.joints)
+        com = self.robot.com(kin)
+        normals = np.tile([0.0, 0.0, 1.0], (points.base.shape[0], 8, 1))
+        contact = contact_points(self.robot, kin, normals)
+        jac = contact_jacobians(self.robot, kin, contact)
+        tri = contact[:, legs, :2]  # (M, 3, 2)
+        # Barycentric weights of the CoM's projection in the triangle.
+        a = np.stack([tri[:, :, 0], tri[:, :, 1], np.ones(tri.shape[:2])], axis=1)
+        rhs = np.stack([com[:, 0], com[:, 1], np.ones(com.shape[0])], axis=1)
+        weights = np.linalg.solve(a, rhs[..., None])[..., 0]  # (M, 3)
+        weight = self.robot.mass * self.robot.gravity
+        torques = self.robot.gravity_torques(kin)
+        for k, leg in enumerate(legs):
+            force = np.zeros((weights.shape[0], 3))
+            force[:, 2] = weights[:, k] * weight
+            torques[:, 3 * leg : 3 * leg + 3] -= np.einsum("mcj,mc->mj", jac[:, leg], force)
+        return float(np.abs(torques / self.robot.effort_limit).max())
+
     def clearance_of(self, piece: FeetMove, clearance: float) -> float:
         """How far a swing falls short of its clearance (<= 0: it clears) [m].
 
@@ -325,7 +363,7 @@ class GaitBuilder:
         feet_xy = self.stance.feet[support, :2]
         want = self.margin
         target = np.array([desired_x, 0.0])
-        for _ in range(8):
+        for _ in range(12):
             try:
                 com_xy = inset_point(feet_xy, target, want)
                 base = self._base_for_com(com_xy, base_z, pitch, landing)
@@ -343,21 +381,26 @@ class GaitBuilder:
                 shift = self.body_move(self.stance, base, pitch, gait=gait)
                 pieces = motion(shift.end)
                 worst = min((self.balance_of(p, support).margin for p in pieces), default=np.inf)
+                torque = max((self.tripod_torque_fraction(p, support) for p in pieces), default=0.0)
             except (UnreachableError, JointLimitError, ValueError) as err:
                 raise GaitError(
                     where, f"no body position over the support feet reaches: {err}"
                 ) from err
-            if worst >= self.margin - 1e-9:
+            if worst >= self.margin - 1e-9 and torque <= PLAN_TORQUE_FRACTION:
                 for p in (shift, *pieces):
                     self.validate(p, where)
                 for p in (shift, *pieces):
                     self.pieces.append(p)
                     self.stance = p.end
                 return
-            want += self.margin - worst + 0.002
+            # Deeper into the triangle: a larger margin, and loads spread over the three feet.
+            want += max(self.margin - worst, 0.0) + 0.002
+            if torque > PLAN_TORQUE_FRACTION:
+                want += 0.01
         raise GaitError(
             where,
-            f"no body position keeps a {self.margin:.3f} m margin while "
+            f"no body position keeps a {self.margin:.3f} m margin and the joints under "
+            f"{PLAN_TORQUE_FRACTION:.0%} of their torque while "
             f"{', '.join(LEGS[k] for k in lifted)} is lifted",
         )
 

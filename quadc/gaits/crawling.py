@@ -21,8 +21,7 @@ import numpy as np
 
 from quadc.gaits.builder import GaitBuilder, GaitError
 from quadc.gaits.climbing import choose_foothold, foothold_intervals
-from quadc.gaits.motion import FeetMove
-from quadc.gaits.transitions import resting_pose
+from quadc.gaits.transitions import feet_in_the_air, resting_pose
 from quadc.robot import LEGS, pitch_quat
 
 #: Walking distance d of one crawling cycle [m].
@@ -34,7 +33,7 @@ WHEEL_EDGE_MARGIN = 0.03
 #: Closest a crawling foot comes to its hip, along x [m] (see :func:`crawl_to`).
 CRAWL_NEAR = 0.2
 #: Clearance of the feet in phase 4 over the worst-case top [m].
-FEET_CLEARANCE = 0.02
+FEET_CLEARANCE = 0.035
 
 
 def _lift_height(b: GaitBuilder, x0: float, x1: float) -> float:
@@ -60,22 +59,6 @@ def _wheels_clear_of_edges(b: GaitBuilder, x: float) -> bool:
     centres = kin.wheels()[0]
     r = b.robot.wheel_radius + WHEEL_EDGE_MARGIN
     return not any(abs(c[0] - e.x) < r for c in centres for e in b.terrain.edges)
-
-
-def _feet_forward(b: GaitBuilder, targets: dict[int, np.ndarray], where: str) -> FeetMove:
-    """Phase 4: all feet forward through the air, as low as the worst-case stones allow."""
-    lift = FEET_CLEARANCE + 0.01
-    for _ in range(15):
-        moves = {}
-        for leg, target in targets.items():
-            start = b.stance.feet[leg]
-            high = max(float(start[2]), float(target[2]))
-            moves[leg] = (target, high - float(start[2]) + lift, high - float(target[2]) + lift)
-        piece = FeetMove(b.stance, moves, gait="crawling")
-        if b.clearance_of(piece, FEET_CLEARANCE) <= 0.0:
-            return piece
-        lift += 0.015
-    raise GaitError(where, "the feet cannot move forward clear of the stones")
 
 
 def crawl_to(b: GaitBuilder, goal_x: float, stride: float = CRAWL_STRIDE) -> None:
@@ -106,7 +89,8 @@ def crawl_to(b: GaitBuilder, goal_x: float, stride: float = CRAWL_STRIDE) -> Non
             if fx is None:
                 raise GaitError(where, f"{LEGS[leg]} has no safe foothold ahead")
             targets[leg] = b.foot_on_ground(leg, fx)
-        b.add(_feet_forward(b, targets, where), where)
+        b.add(feet_in_the_air(b, targets, where, gait="crawling", clearance=FEET_CLEARANCE),
+              where)
         z_lift = max(_lift_height(b, x, x_new), float(b.stance.base[2]) + 0.02)
         rest_z, rest_pitch = resting_pose(b, x_new)
         b.move_body(np.array([x, 0.0, z_lift]), 0.0, gait="crawling", body_contact=False)

@@ -30,7 +30,8 @@ from quadc.configurations import (
     stance_height,
 )
 from quadc.exceptions import JointLimitError, UnreachableError
-from quadc.gaits.builder import GaitBuilder, GaitError
+from quadc.gaits.builder import LEG_TERRAIN_CLEARANCE, GaitBuilder, GaitError
+from quadc.gaits.climbing import EDGE_MARGIN
 from quadc.gaits.motion import FeetMove, JointMove, Piece, Stance
 from quadc.ik import Knee, check_leg_limits, knee_flip, leg_ik
 from quadc.robot import LEGS, quat_to_matrix
@@ -281,19 +282,20 @@ def _step_feet(b: GaitBuilder, targets: np.ndarray, where: str, configuration: s
 
 
 def to_sprawling(b: GaitBuilder, where: str) -> None:
-    """outward_standing → sprawling: step the feet out, then lower the body onto the wheels."""
+    """outward_standing → sprawling (Fig. 9), without a foot ever sliding.
+
+    The feet step out a little beyond the hips (:data:`SPREAD`), the body goes straight down
+    onto its wheels with them planted (the knees fold up above the hips), then, resting on its
+    wheels, the robot moves its unloaded feet out to the sprawling posture, knees above the
+    body. The paper slides the feet out while lowering and calls the sliding harmful; stepping
+    them all the way out on three loaded legs would put half the weight on a leg reaching far
+    from its hip.
+    """
     if b.stance.configuration != Configuration.OUTWARD.value:
         raise GaitError(where, "sprawling is reached from outward_standing only (Fig. 7)")
     b.events.append((float(b.stance.base[0]), "switch to sprawling"))
     x = float(b.stance.base[0])
-    targets = b.stance.feet.copy()
-    for leg in range(4):
-        geo = b.robot.legs[LEGS[leg]]
-        reach = SPRAWL_REACH_FRACTION * (geo.thigh + geo.shank)
-        targets[leg] = b.safe_foot(leg, b.hip_x(leg, x) + geo.end * reach, where)
-    # Stepping the feet out is walking in a non-standard outward_standing; the switch itself
-    # is the lowering onto the wheels.
-    _step_feet(b, targets, where, Configuration.OUTWARD.value)
+    _step_feet(b, _spread(b, x, where), where, Configuration.OUTWARD.value)
     rest_z, rest_pitch = resting_pose(b, x)
     b.move_body(
         np.array([x, 0.0, rest_z]),
@@ -303,13 +305,35 @@ def to_sprawling(b: GaitBuilder, where: str) -> None:
         body_contact=True,
     )
     b.stance = b.stance.with_(configuration=Configuration.SPRAWLING.value)
+    targets = {}
+    for leg in range(4):
+        geo = b.robot.legs[LEGS[leg]]
+        reach = SPRAWL_REACH_FRACTION * (geo.thigh + geo.shank)
+        want = b.hip_x(leg, x) + geo.end * reach
+        # Not over an edge: a foot carried up a case this close to its hip would need the
+        # thigh straight up; the crawl takes the feet onto it, far from the hips.
+        foot_x = float(b.stance.feet[leg, 0])
+        edges = [e.x for e in b.terrain.edges if (e.x - foot_x) * geo.end > 0]
+        if edges:
+            nearest = min(edges, key=lambda e: abs(e - foot_x))
+            short = nearest - geo.end * (b.robot.foot_radius + EDGE_MARGIN)
+            want = min(want, short) if geo.end > 0 else max(want, short)
+        targets[leg] = b.safe_foot(leg, want, where)
+    b.add(feet_in_the_air(b, targets, where, gait="transition"), where)
 
 
 def from_sprawling(b: GaitBuilder, where: str) -> None:
-    """sprawling → outward_standing: stretch the legs (no sliding), then step the feet in."""
+    """sprawling → outward_standing: "without horizontal sliding" (§III, last paragraph).
+
+    Resting on its wheels the robot moves its unloaded feet in near its hips, stretches its
+    legs straight up into a non-standard outward_standing, and steps each foot the last
+    decimetre in under its hip: the standard posture.
+    """
     b.events.append((float(b.stance.base[0]), "switch to outward_standing"))
     x = float(b.stance.base[0])
-    level = float(b.stance.feet[:, 2].mean())
+    spread = _spread(b, x, where)
+    b.add(feet_in_the_air(b, dict(enumerate(spread)), where, gait="transition"), where)
+    level = float(spread[:, 2].mean())
     b.move_body(
         np.array([x, 0.0, level + stance_height(b.robot)]),
         0.0,
@@ -318,9 +342,60 @@ def from_sprawling(b: GaitBuilder, where: str) -> None:
         body_contact=False,
     )
     b.stance = b.stance.with_(configuration=Configuration.OUTWARD.value)
-    targets = np.array([b.safe_foot(leg, b.hip_x(leg, x), where) for leg in range(4)])
-    _step_feet(b, targets, where, Configuration.OUTWARD.value)
-    b.stance = b.stance.with_(configuration=Configuration.OUTWARD.value)
+    home = np.array([b.safe_foot(leg, b.hip_x(leg, x), where) for leg in range(4)])
+    _step_feet(b, home, where, Configuration.OUTWARD.value)
+
+
+#: How far beyond its hip (forward for the front legs, backward for the hind ones) each foot
+#: stands while the body goes down onto its wheels or up from them [m]: the folded knees then
+#: point up above the hips instead of forward and low over the ground ahead, and a foot moved
+#: this far on three loaded legs costs the hip only ~20 Nm.
+SPREAD = 0.1
+
+
+def _spread(b: GaitBuilder, x: float, where: str) -> np.ndarray:
+    """Foot targets (4, 3) SPREAD beyond the hips of a body at x."""
+    return np.array(
+        [
+            b.safe_foot(leg, b.hip_x(leg, x) + b.robot.legs[LEGS[leg]].end * SPREAD, where)
+            for leg in range(4)
+        ]
+    )
+
+
+#: Clearance of feet moved through the air while the body rests on its wheels [m].
+RESTING_FEET_CLEARANCE = 0.03
+
+
+def feet_in_the_air(
+    b: GaitBuilder,
+    targets: dict[int, np.ndarray],
+    where: str,
+    *,
+    gait: str,
+    clearance: float = RESTING_FEET_CLEARANCE,
+) -> FeetMove:
+    """All the given feet to their targets at once, through the air, while the body rests.
+
+    The lift is the least that clears the terrain's top (the largest stone, the sand's rim)
+    by ``clearance`` along the way, and the thighs and shanks clear it too.
+    """
+    lift = clearance + 0.01
+    for _ in range(20):
+        moves = {}
+        for leg, target in targets.items():
+            start = b.stance.feet[leg]
+            high = max(float(start[2]), float(target[2]))
+            moves[leg] = (target, high - float(start[2]) + lift, high - float(target[2]) + lift)
+        piece = FeetMove(b.stance, moves, gait=gait)
+        legs = list(targets)
+        if (
+            b.clearance_of(piece, clearance) <= 0.0
+            and b.leg_clearance(piece, legs) >= LEG_TERRAIN_CLEARANCE
+        ):
+            return piece
+        lift += 0.015
+    raise GaitError(where, "the feet cannot move through the air clear of the terrain")
 
 
 def resting_pose(b: GaitBuilder, x: float) -> tuple[float, float]:
@@ -352,6 +427,7 @@ def resting_pose(b: GaitBuilder, x: float) -> tuple[float, float]:
 __all__ = [
     "LEG_ORDER",
     "configuration_of",
+    "feet_in_the_air",
     "flip_leg",
     "flip_pieces",
     "from_sprawling",
