@@ -546,6 +546,7 @@ def print_plan(compiled: Any) -> None:
     params = Table(title="gait parameters per segment", title_justify="left")
     for heading in ("segment", "x [m]", "gait", "configuration rule", "d [m]", "swing [m]"):
         params.add_column(escape(heading))
+    params.columns[0].no_wrap = True
     placed = {p.segment.index: p for p in compiled.terrain.placed}
     for seg in compiled.plan.segments:
         p = placed[seg.segment.index]

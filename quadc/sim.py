@@ -126,6 +126,11 @@ SWING_CONTACT_GRACE_S = 0.1
 #: swing. Far from any stance (SWING_FAR_S) a touch counts however low the table's foot is.
 SWING_AIRBORNE = 0.02
 SWING_FAR_S = 0.2
+#: A swinging foot's touch counts only when it lasts this long [s]: a foot that never lifts
+#: stays on the ground through its whole swing (half a second and more), while a crawling
+#: foot brushing a stone, or the ground as the body settles a few millimetres lower on
+#: stones than the plan assumes, touches for some tens of milliseconds.
+SWING_CONTACT_MIN_S = 0.12
 #: Detections of one contact pair closer than this are one interval [s].
 CONTACT_MERGE_GAP_S = 0.02
 #: Frames per second of a ``video``.
@@ -954,6 +959,11 @@ def simulate(
             for t, g1, g2 in events
         ),
         CONTACT_MERGE_GAP_S,
+    )
+    contacts = tuple(
+        c
+        for c in contacts
+        if not c.link.endswith("_FOOT") or c.end - c.start >= SWING_CONTACT_MIN_S
     )
 
     replay = times > 0.0

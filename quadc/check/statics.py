@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import contextlib
 import ctypes
+import io
 import os
 from collections.abc import Iterator
 from dataclasses import dataclass
@@ -87,20 +88,25 @@ class StaticsResult:
 
 @contextlib.contextmanager
 def _quiet_stdout() -> Iterator[None]:
-    """qpOASES prints a licence banner on fd 1 when first used; keep stdout for data."""
-    try:
-        saved = os.dup(1)
-    except OSError:  # no stdout to protect
-        yield
-        return
-    try:
-        with open(os.devnull, "wb") as null:
-            os.dup2(null.fileno(), 1)
+    """qpOASES prints a licence banner when first used; keep stdout for data.
+
+    CasADi sends it through Python's ``sys.stdout`` (its own output stream), and a plain
+    C build would write it to file descriptor 1: both are silenced.
+    """
+    with contextlib.redirect_stdout(io.StringIO()):
+        try:
+            saved = os.dup(1)
+        except OSError:  # no stdout to protect
             yield
-            _flush_c_stdio()  # the banner may still sit in C's buffer: drop it here
-    finally:
-        os.dup2(saved, 1)
-        os.close(saved)
+            return
+        try:
+            with open(os.devnull, "wb") as null:
+                os.dup2(null.fileno(), 1)
+                yield
+                _flush_c_stdio()  # the banner may still sit in C's buffer: drop it here
+        finally:
+            os.dup2(saved, 1)
+            os.close(saved)
 
 
 def _flush_c_stdio() -> None:

@@ -41,6 +41,8 @@ FOOTHOLD_TOLERANCE = 5e-4
 #: QP finds the best force distribution; position-controlled legs do not, so the planner
 #: leaves this much room.
 PLAN_TORQUE_FRACTION = 0.85
+#: ... and the most it accepts when no body position does better (steep stairs) [-].
+PLAN_TORQUE_FRACTION_MAX = 0.95
 #: Samples of a piece at which balance and clearance are evaluated.
 _PROBE = np.linspace(0.0, 1.0, 17)
 #: Samples at which a piece is checked for reach and joint limits before it is accepted.
@@ -363,9 +365,13 @@ class GaitBuilder:
         feet_xy = self.stance.feet[support, :2]
         want = self.margin
         target = np.array([desired_x, 0.0])
+        best: tuple[float, list[Piece]] | None = None  # (torque, pieces) of balanced options
         for _ in range(12):
             try:
                 com_xy = inset_point(feet_xy, target, want)
+            except ValueError:  # no deeper point in this triangle
+                break
+            try:
                 base = self._base_for_com(com_xy, base_z, pitch, landing)
                 trial = Stance(
                     base,
@@ -382,27 +388,31 @@ class GaitBuilder:
                 pieces = motion(shift.end)
                 worst = min((self.balance_of(p, support).margin for p in pieces), default=np.inf)
                 torque = max((self.tripod_torque_fraction(p, support) for p in pieces), default=0.0)
-            except (UnreachableError, JointLimitError, ValueError) as err:
+            except (UnreachableError, JointLimitError) as err:
                 raise GaitError(
                     where, f"no body position over the support feet reaches: {err}"
                 ) from err
-            if worst >= self.margin - 1e-9 and torque <= PLAN_TORQUE_FRACTION:
-                for p in (shift, *pieces):
-                    self.validate(p, where)
-                for p in (shift, *pieces):
-                    self.pieces.append(p)
-                    self.stance = p.end
-                return
+            if worst >= self.margin - 1e-9:
+                if best is None or torque < best[0]:
+                    best = (torque, [shift, *pieces])
+                if torque <= PLAN_TORQUE_FRACTION:
+                    break
             # Deeper into the triangle: a larger margin, and loads spread over the three feet.
             want += max(self.margin - worst, 0.0) + 0.002
             if torque > PLAN_TORQUE_FRACTION:
                 want += 0.01
-        raise GaitError(
-            where,
-            f"no body position keeps a {self.margin:.3f} m margin and the joints under "
-            f"{PLAN_TORQUE_FRACTION:.0%} of their torque while "
-            f"{', '.join(LEGS[k] for k in lifted)} is lifted",
-        )
+        if best is None or best[0] > PLAN_TORQUE_FRACTION_MAX:
+            raise GaitError(
+                where,
+                f"no body position keeps a {self.margin:.3f} m margin and the joints under "
+                f"{PLAN_TORQUE_FRACTION_MAX:.0%} of their torque while "
+                f"{', '.join(LEGS[k] for k in lifted)} is lifted",
+            )
+        for p in best[1]:
+            self.validate(p, where)
+        for p in best[1]:
+            self.pieces.append(p)
+            self.stance = p.end
 
     def leg_spans(self, base: np.ndarray, pitch: float, feet: np.ndarray) -> np.ndarray:
         """In-plane hip–foot spans (4,) of feet (4, 3) for a body pose [m]."""

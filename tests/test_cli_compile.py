@@ -1,0 +1,78 @@
+"""quadc compile through the command line."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from click.testing import CliRunner
+
+from quadc.cli import main
+from quadc.io.csv import read_csv
+from quadc.io.mcap import read_mcap
+
+ROOT = Path(__file__).resolve().parent.parent
+GAP = str(ROOT / "missions" / "gap.yaml")
+
+
+def _run(*args: str):
+    return CliRunner().invoke(main, list(args))
+
+
+def test_compile_writes_checked_csv_and_mcap(tmp_path):
+    result = _run("compile", GAP, "-o", str(tmp_path))
+    assert result.exit_code == 0, result.output
+    csv, mcap = tmp_path / "gap.csv", tmp_path / "gap.mcap"
+    assert csv.is_file() and mcap.is_file()
+    assert read_csv(csv) == read_mcap(mcap)
+    for words in (
+        "configuration timeline",
+        "backward_standing",
+        "gait parameters per segment",
+        "terrain.1 (gap)",
+        "duration",
+        "min stability margin",
+        "worst torque",
+    ):
+        assert words in result.output
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["gap.csv", "gap.mcap"]  # no temp files
+
+
+def test_compile_refuses_to_overwrite_and_writes_nothing(tmp_path):
+    target = tmp_path / "gap.csv"
+    target.write_text("keep me")
+    result = _run("compile", GAP, "-o", str(tmp_path), "--format", "csv")
+    assert result.exit_code == 2
+    assert "exists" in result.output and "--overwrite" in result.output
+    assert target.read_text() == "keep me"
+
+
+def test_compile_format_and_rate(tmp_path):
+    result = _run("compile", GAP, "-o", str(tmp_path), "--format", "csv", "--rate", "50")
+    assert result.exit_code == 0, result.output
+    assert [p.name for p in tmp_path.iterdir()] == ["gap.csv"]
+    assert read_csv(tmp_path / "gap.csv").rate_hz == 50
+
+
+def test_bad_format_and_bad_mission_exit_2(tmp_path):
+    assert _run("compile", GAP, "-o", str(tmp_path), "--format", "png").exit_code == 2
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("schema_version: 1\nterrain:\n  - {type: flat, lenght: 1.0}\n")
+    result = _run("compile", str(bad), "-o", str(tmp_path))
+    assert result.exit_code == 2
+    assert "bad.yaml:3:" in result.output and "lenght" in result.output
+    assert _run("compile", str(tmp_path / "missing.yaml")).exit_code == 2
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["bad.yaml"]
+
+
+def test_a_mission_beyond_reach_exits_1_naming_the_segment_and_writes_nothing(tmp_path):
+    high = tmp_path / "high.yaml"
+    high.write_text(
+        "schema_version: 1\nterrain:\n  - {type: flat, length: 1.0}\n"
+        "  - {type: doorsill, height: 0.5, depth: 0.2}\n  - {type: flat, length: 1.0}\n"
+    )
+    out = tmp_path / "out"
+    result = _run("compile", str(high), "-o", str(out))
+    assert result.exit_code == 1
+    assert "high.yaml:4" in result.output and "terrain.1 (doorsill)" in result.output
+    assert "height" in result.output
+    assert not out.exists()
