@@ -57,6 +57,10 @@ STONE_FIELD_HALF_WIDTH = 0.5
 STONE_PITCH = 1.6
 #: Largest displacement of a stone from its grid point, as a fraction of the pitch [-].
 STONE_JITTER = 0.05
+#: Chance that a grid point holds a stone [-]: which points stay empty is drawn from the seed,
+#: so two seeds lay visibly different fields (where the gaps are matters to a foot) and a
+#: gait that worked for one layout by luck shows it on the other.
+STONE_DENSITY = 0.7
 #: Collision boxes reach this far below the lowest surface of the course [m].
 FLOOR_MARGIN = 0.1
 
@@ -169,6 +173,7 @@ class _StoneField:
     half: np.ndarray  # (nx, ny, 3)
     cos: np.ndarray
     sin: np.ndarray
+    present: np.ndarray  # (nx, ny) bool: the grid point holds a stone
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -178,9 +183,9 @@ class _StoneField:
 def _lay_stones(placed: PlacedSegment, seg: Stones) -> _StoneField:
     """Lay a stones case's stones from its seed, deterministically.
 
-    ``numpy.random.default_rng(seed)`` draws one (nx·ny, 6) array of uniforms, row by row
-    along x then y: jitter x, jitter y, side x, side y, height, yaw. numpy promises the same
-    stream for the same seed and numpy version.
+    ``numpy.random.default_rng(seed)`` draws one (nx·ny, 7) array of uniforms, row by row
+    along x then y: jitter x, jitter y, side x, side y, height, yaw, presence. numpy promises
+    the same stream for the same seed and numpy version.
     """
     size = seg.stone_size
     pitch = STONE_PITCH * size
@@ -188,7 +193,7 @@ def _lay_stones(placed: PlacedSegment, seg: Stones) -> _StoneField:
     ny = int(2 * STONE_FIELD_HALF_WIDTH // pitch)
     px = seg.length / nx if nx else seg.length
     py = 2 * STONE_FIELD_HALF_WIDTH / ny if ny else 2 * STONE_FIELD_HALF_WIDTH
-    u = np.random.default_rng(seg.seed).random((nx * ny, 6)).reshape(nx, ny, 6)
+    u = np.random.default_rng(seg.seed).random((nx * ny, 7)).reshape(nx, ny, 7)
     i, j = np.meshgrid(np.arange(nx), np.arange(ny), indexing="ij")
     jitter = STONE_JITTER * pitch
     cx = placed.x0 + (i + 0.5) * px + (2 * u[..., 0] - 1) * jitter
@@ -207,6 +212,7 @@ def _lay_stones(placed: PlacedSegment, seg: Stones) -> _StoneField:
         half=half,
         cos=np.cos(yaw),
         sin=np.sin(yaw),
+        present=u[..., 6] < STONE_DENSITY,
     )
 
 
@@ -434,6 +440,7 @@ class Terrain:
                     half = field.half[i, j]
                     hit = (
                         valid
+                        & field.present[i, j]
                         & (np.abs(c * dx + s * dy) <= half[:, 0])
                         & (np.abs(-s * dx + c * dy) <= half[:, 1])
                     )
@@ -536,11 +543,14 @@ class Terrain:
         Boxes with sides in [0.5, 1]·stone_size, heights in [0.5, 1]·stone_size and a random
         yaw, resting on the case floor, on a grid of pitch :data:`STONE_PITCH`·stone_size
         jittered by :data:`STONE_JITTER` of the pitch, over the case's length and
-        |y| ≤ :data:`STONE_FIELD_HALF_WIDTH`.
+        |y| ≤ :data:`STONE_FIELD_HALF_WIDTH`; a grid point holds a stone with probability
+        :data:`STONE_DENSITY`.
         """
         boxes = []
         for field in self._stone_fields:
             for i, j in np.ndindex(field.shape):
+                if not field.present[i, j]:
+                    continue
                 c, s = field.cos[i, j], field.sin[i, j]
                 half = field.half[i, j]
                 boxes.append(

@@ -249,8 +249,15 @@ def test_two_stone_seeds_lay_two_layouts(robot: Robot, stones: Terrain) -> None:
         return np.hstack([m.geom_pos[ids], m.geom_size[ids], m.geom_quat[ids]])
 
     assert len(layout(planned)) > 100
-    assert layout(planned).shape == layout(moved).shape
-    assert not np.allclose(layout(planned), layout(moved))
+    assert np.array_equal(layout(planned), layout(again))  # a seed is one layout
+
+    # Another seed empties other grid points: many stones stand where the other has none.
+    def cells(sim: SimModel) -> set[tuple[int, int]]:
+        pos = layout(sim)[:, :2]
+        return {(round(x / 0.064), round(y / 0.064)) for x, y in pos}
+
+    a, b = cells(planned), cells(moved)
+    assert len(a ^ b) > 0.3 * len(a | b)
     np.testing.assert_array_equal(layout(planned), layout(again))
 
 
