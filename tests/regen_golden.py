@@ -10,6 +10,7 @@ decoded content of an MCAP file, and the tolerant comparison.
 
 from __future__ import annotations
 
+import gzip
 import hashlib
 import io
 import json
@@ -20,7 +21,7 @@ from typing import Any
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 
-from quadc.io.csv import write_csv
+from quadc.io.csv import csv_bytes, write_csv
 from quadc.io.files import write_atomic
 from quadc.io.mcap import mcap_bytes
 from quadc.trajectory import Trajectory
@@ -159,15 +160,57 @@ def differences(expected: Any, actual: Any, where: str = "") -> list[str]:
     return []
 
 
+#: Every MISSION_STRIDE-th row of a compiled mission's 100 Hz table is kept in its golden file
+#: (20 Hz): the whole table is ~10 MB, its thinned copy ~0.5 MB gzipped.
+MISSION_STRIDE = 5
+#: Floats of a freshly compiled table may differ from its golden by this much [m, rad]: the
+#: planner iterates (fixed points, searches), so bits beyond a micrometre may move with the
+#: numpy or libm build; a real change moves them by millimetres.
+MISSION_TOLERANCE = 1e-6
+
+
+def mission_golden_path(name: str) -> Path:
+    return GOLDEN / f"{name}.csv.gz"
+
+
+def thinned(table: Trajectory) -> bytes:
+    """The golden content of a compiled table: its CSV with every MISSION_STRIDE-th row (and
+    the last), preceded by a comment with the full row count."""
+    lines = csv_bytes(table).decode("utf-8").splitlines(keepends=True)
+    comments = [line for line in lines if line.startswith("#")]
+    header, rows = lines[len(comments)], lines[len(comments) + 1 :]
+    keep = sorted({*range(0, len(rows), MISSION_STRIDE), len(rows) - 1})
+    body = [rows[k] for k in keep]
+    meta = f"# golden: every {MISSION_STRIDE}th row of {len(rows)}\n"
+    return "".join([*comments, meta, header, *body]).encode("utf-8")
+
+
+def write_mission_goldens(names: tuple[str, ...]) -> list[Path]:
+    """Compile the missions and write their thinned tables, gzipped without a timestamp."""
+    from tests.missions import compiled
+
+    paths = []
+    for name in names:
+        data = gzip.compress(thinned(compiled(name).trajectory), mtime=0)
+        path = mission_golden_path(name)
+        write_atomic(path, data, overwrite=True)
+        paths.append(path)
+    return paths
+
+
 def main() -> None:
-    """Write the golden CSV and the decoded content of its MCAP."""
+    """Write the golden CSV and the decoded content of its MCAP, and the missions' tables."""
+    from tests.missions import PAPER_TASKS
+
     table = golden_table()
     GOLDEN.mkdir(exist_ok=True)
     write_csv(table, CSV_GOLDEN, overwrite=True)
     content = mcap_content(mcap_bytes(table, packaged_robot()))
     text = json.dumps(content, indent=1) + "\n"
     write_atomic(MCAP_GOLDEN, text.encode("utf-8"), overwrite=True)
-    print(f"wrote {CSV_GOLDEN} and {MCAP_GOLDEN}; review the diff before committing")
+    missions = write_mission_goldens(PAPER_TASKS)
+    names = ", ".join(str(p) for p in [CSV_GOLDEN, MCAP_GOLDEN, *missions])
+    print(f"wrote {names}; review the diff before committing")
 
 
 if __name__ == "__main__":

@@ -29,7 +29,7 @@ CRAWL_STRIDE = 0.15
 #: Clearance of the lifted body and wheels over the worst-case terrain top [m].
 BODY_CLEARANCE = 0.025
 #: Least horizontal gap between a resting wheel's rim and an edge [m].
-WHEEL_EDGE_MARGIN = 0.03
+WHEEL_EDGE_MARGIN = 0.02
 #: Closest a crawling foot comes to its hip, along x [m] (see :func:`crawl_to`).
 CRAWL_NEAR = 0.2
 #: Clearance of the feet in phase 4 over the worst-case top [m].
@@ -61,6 +61,26 @@ def _wheels_clear_of_edges(b: GaitBuilder, x: float) -> bool:
     return not any(abs(c[0] - e.x) < r for c in centres for e in b.terrain.edges)
 
 
+#: Longest crawling step the wheel placement may stretch to [m].
+MAX_CRAWL_STRIDE = 0.2
+
+
+def _step_length(b: GaitBuilder, x: float, wanted: float, goal_x: float) -> float:
+    """The step nearest ``wanted`` after which no wheel rests against an edge.
+
+    Shorter or longer steps are tried, so that the wheels land before an edge and then jump
+    it whole; when none is clear (a course that packs edges tighter than a wheel), ``wanted``.
+    """
+    last = goal_x - x
+    candidates = np.arange(0.04, min(MAX_CRAWL_STRIDE, last) + 1e-9, 0.01)
+    if last <= MAX_CRAWL_STRIDE:
+        candidates = np.append(candidates, last)
+    for d in sorted(candidates, key=lambda d: (abs(d - wanted), -d)):
+        if _wheels_clear_of_edges(b, x + d):
+            return float(d)
+    return wanted
+
+
 def crawl_to(b: GaitBuilder, goal_x: float, stride: float = CRAWL_STRIDE) -> None:
     """Crawl until the body centre rests at ``goal_x`` (it starts resting, feet planted).
 
@@ -74,10 +94,7 @@ def crawl_to(b: GaitBuilder, goal_x: float, stride: float = CRAWL_STRIDE) -> Non
         x = float(b.stance.base[0])
         if x >= goal_x - 1e-9:
             return
-        d = min(stride, goal_x - x)
-        # Shorten the step until the wheels will not rest across an edge.
-        while not _wheels_clear_of_edges(b, x + d) and d > 0.03:
-            d -= 0.01
+        d = _step_length(b, x, min(stride, goal_x - x), goal_x)
         x_new = x + d
         where = f"x = {x:.3f} m (crawling)"
         targets = {}
