@@ -57,10 +57,13 @@ STONE_FIELD_HALF_WIDTH = 0.5
 STONE_PITCH = 1.6
 #: Largest displacement of a stone from its grid point, as a fraction of the pitch [-].
 STONE_JITTER = 0.05
-#: Chance that a grid point holds a stone [-]: which points stay empty is drawn from the seed,
-#: so two seeds lay visibly different fields (where the gaps are matters to a foot) and a
-#: gait that worked for one layout by luck shows it on the other.
-STONE_DENSITY = 0.7
+#: Chance that a grid point holds a stone [-] (which points stay empty is drawn from the seed).
+#: 1: the case is filled, as the paper's is (Fig. 19); two seeds still lay different fields,
+#: every stone's place, size, height (2-4 cm for 4 cm stones) and yaw drawn anew. Sparser
+#: fields are harsher than the paper's: a wheel drops into a hole while its diagonal partner
+#: stands on a stone, and four rigid wheels 0.12 m apart then rock the resting body by up to
+#: 18° (seen in MuJoCo at 0.7).
+STONE_DENSITY = 1.0
 #: Collision boxes reach this far below the lowest surface of the course [m].
 FLOOR_MARGIN = 0.1
 

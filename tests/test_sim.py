@@ -251,13 +251,12 @@ def test_two_stone_seeds_lay_two_layouts(robot: Robot, stones: Terrain) -> None:
     assert len(layout(planned)) > 100
     assert np.array_equal(layout(planned), layout(again))  # a seed is one layout
 
-    # Another seed empties other grid points: many stones stand where the other has none.
-    def cells(sim: SimModel) -> set[tuple[int, int]]:
-        pos = layout(sim)[:, :2]
-        return {(round(x / 0.064), round(y / 0.064)) for x, y in pos}
-
-    a, b = cells(planned), cells(moved)
-    assert len(a ^ b) > 0.3 * len(a | b)
+    # Another seed lays every stone anew: where it stands, how big and how high it is.
+    a, b = layout(planned), layout(moved)
+    assert a.shape == b.shape
+    tops_a, tops_b = a[:, 2] + a[:, 5], b[:, 2] + b[:, 5]
+    assert np.abs(tops_a - tops_b).mean() > 0.004  # heights are drawn in [0.02, 0.04] m
+    assert np.abs(a[:, :2] - b[:, :2]).max() > 0.002
     np.testing.assert_array_equal(layout(planned), layout(again))
 
 

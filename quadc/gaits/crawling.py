@@ -20,7 +20,7 @@ from __future__ import annotations
 import numpy as np
 
 from quadc.gaits.builder import GaitBuilder, GaitError
-from quadc.gaits.climbing import choose_foothold, foothold_intervals
+from quadc.gaits.climbing import EDGE_MARGIN, choose_foothold
 from quadc.gaits.transitions import feet_in_the_air, resting_pose
 from quadc.robot import LEGS, pitch_quat
 
@@ -61,6 +61,9 @@ def _wheels_clear_of_edges(b: GaitBuilder, x: float) -> bool:
     return not any(abs(c[0] - e.x) < r for c in centres for e in b.terrain.edges)
 
 
+#: A crawling foot keeps this much further from an edge than a walking one [m].
+CRAWL_EDGE_EXTRA = 0.05
+
 #: Longest crawling step the wheel placement may stretch to [m].
 MAX_CRAWL_STRIDE = 0.2
 
@@ -89,7 +92,10 @@ def crawl_to(b: GaitBuilder, goal_x: float, stride: float = CRAWL_STRIDE) -> Non
     ahead of their hips, the hind feet between NEAR and NEAR + d behind theirs. A foot rising
     close to its hip would need the thigh past the HFE range, straight up.
     """
-    intervals = foothold_intervals(b.terrain, b.robot)
+    # Feet keep further from edges than walking feet: a sprawled shank slants low over the
+    # edge its foot stepped past, and a crawl on stones lags its plan by centimetres.
+    margin = b.robot.foot_radius + EDGE_MARGIN + CRAWL_EDGE_EXTRA
+    intervals = [(f.x0, f.x1) for f in b.terrain.safe_footholds(margin) if f.x1 > f.x0]
     for _cycle in range(1000):
         x = float(b.stance.base[0])
         if x >= goal_x - 1e-9:
