@@ -100,9 +100,14 @@ def _sprawl_zones(terrain: Terrain) -> list[tuple[float, float]]:
     return zones
 
 
-def walk_params(terrain: Terrain, x: float) -> WalkParams:
-    """Gait parameters for a walking cycle with the body centre at x."""
-    near = [p for p in terrain.placed if p.x1 > x - LOOK_BEHIND and p.x0 < x + LOOK_AHEAD]
+def walk_params(
+    terrain: Terrain, x: float, behind: float = LOOK_BEHIND, ahead: float = LOOK_AHEAD
+) -> WalkParams:
+    """Gait parameters for a walking cycle with the body centre at x.
+
+    The segments within ``behind`` and ``ahead`` of x decide them (both 0: the segment at x).
+    """
+    near = [p for p in terrain.placed if p.x1 > x - behind and p.x0 < x + ahead]
     stride, clearance, max_step, gait = FLAT_STRIDE, SWING_CLEARANCE, MAX_STEP, "walking"
     for placed in near:
         seg = placed.segment
@@ -126,15 +131,19 @@ def walk_params(terrain: Terrain, x: float) -> WalkParams:
 def switch_for(terrain: Terrain, target_x: float, lookahead: float = 0.0) -> Configuration | None:
     """The whole-robot configuration a front foot landing at ``target_x`` calls for, if any.
 
-    Stairs or slopes going up: backward_standing; going down: forward_standing. ``lookahead``
-    also counts stairs and slopes that start that far ahead of the foot: a knee bent the wrong
-    way overhangs the first riser by up to a thigh's length before the foot reaches it.
+    Stairs or slopes going up: backward_standing; going down: forward_standing. A sand case
+    is stepped into over its rim, a step up: backward_standing (a knee bent forward leans its
+    shank over the case wall ahead, where a few centimetres of drift put it on the rim).
+    ``lookahead`` also counts segments that start that far ahead of the foot: a knee bent the
+    wrong way overhangs the first riser by up to a thigh's length before the foot reaches it.
     """
     for placed in terrain.placed:
         seg = placed.segment
-        if not isinstance(seg, Stairs | Slope):
+        if not isinstance(seg, Stairs | Slope | Sand):
             continue
         if placed.x0 - lookahead <= target_x < placed.x1:
+            if isinstance(seg, Sand):
+                return Configuration.BACKWARD
             return Configuration.BACKWARD if seg.level_change > 0 else Configuration.FORWARD
     return None
 
@@ -185,7 +194,7 @@ def make_plan(mission: Mission, terrain: Terrain, robot: Robot) -> Plan:
         if isinstance(seg, Stones):
             plan.segments.append(SegmentParams(seg, "crawling", "sprawling", CRAWL_STRIDE, 0.0))
             continue
-        params = walk_params(terrain, mid)
+        params = walk_params(terrain, mid, behind=0.0, ahead=0.0)
         config = switch_for(terrain, mid)
         label = config.value if config else ("per-leg rule" if isinstance(seg, Doorsill) else "-")
         plan.segments.append(

@@ -138,3 +138,20 @@ def test_the_body_flags_follow_the_wheels() -> None:
     found = contacts_of(raised).violations
     assert {v.leg for v in found} == {"body"} and len(found) == 4  # one per wheel
     assert all("wheel is flagged resting but is 10.0 mm above" in v.message for v in found)
+
+
+def test_a_wheel_beside_a_stones_case_must_rest_on_the_floor_not_in_the_cases_band() -> None:
+    # The front wheels 1 cm short of a 12 cm stones case: the stones' band (a wheel may sit
+    # anywhere between the case floor and the stone tops) lies over the case, not beside it.
+    beside = mission(
+        "schema_version: 1\nterrain:\n  - {type: flat, length: 0.28}\n"
+        "  - {type: stones, length: 1.5, height: 0.12, stone_size: 0.04, seed: 3}\n"
+        "  - {type: flat, length: 1.0}\n"
+    )
+    table = sprawl_table()
+    resting = contacts_of(table, Terrain.from_mission(beside)).violations
+    assert [v for v in resting if v.leg == "body"] == []  # (the sprawled front feet are in it)
+    hovering = damaged(table, base_position=table.base_position + [0.0, 0.0, 0.04])
+    found = contacts_of(hovering, Terrain.from_mission(beside)).violations
+    wheels = sorted(v.message.split()[2] for v in found if v.leg == "body")
+    assert wheels == ["LF", "LH", "RF", "RH"]

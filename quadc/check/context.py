@@ -180,8 +180,13 @@ class CheckContext:
         geometry = self.terrain_geometry
         points = Spheres.of(centres.reshape(-1, 3), radius)  # sorted once, for three sets
         support, box = geometry.support.nearest(points, radius, GAP_REACH)
-        band = np.where(box >= 0, geometry.support.band[np.maximum(box, 0)], 0.0)
-        loose = (box >= 0) & geometry.loose[np.maximum(box, 0)]
+        # A band (sand's sink, a case's stones) lies on the box's top face: it counts only
+        # for a sphere above that face, not one beside the box nearest to its edge.
+        x = centres.reshape(-1, 3)[:, 0]
+        k = np.maximum(box, 0)
+        over = (box >= 0) & (x >= geometry.support.x_lo[k]) & (x <= geometry.support.x_hi[k])
+        band = np.where(over, geometry.support.band[k], 0.0)
+        loose = over & geometry.loose[k]
         solid = geometry.solid_distance(points, radius, GAP_REACH)
         shape = centres.shape[:-1]
         return Gaps(

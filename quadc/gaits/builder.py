@@ -172,8 +172,9 @@ class GaitBuilder:
 
         Link axes are sampled from the hip to the knee and on to where the shank's cylinder
         ends above the foot, each point allowed its link's radius. The terrain is its top
-        (sand's rim, the largest stone), except for shanks over a stones case, which may meet
-        a loose stone: for them only the case floor counts.
+        (sand's rim, the largest stone), except for shanks over a case: over stones, which may
+        meet a loose stone, only the case floor counts; over sand, its surface where the feet
+        sink (and the walls' rims).
         """
         sigma = np.linspace(0.0, 1.0, 25)
         points = piece.evaluate(self.robot, sigma)
@@ -182,8 +183,11 @@ class GaitBuilder:
         def shank_surface(x: np.ndarray) -> np.ndarray:
             # Over a stones case only its floor: loose stones may touch the shank of a foot
             # that reaches for that floor (the checker allows it; DESIGN §3).
+            # In a sand case the sand a foot sinks into: the end of its shank sinks with it.
             return np.where(
-                self.terrain.kind(x) == "stones", self.terrain.height(x), self.terrain.top(x)
+                np.isin(self.terrain.kind(x), ("stones", "sand")),
+                self.terrain.height(x),
+                self.terrain.top(x),
             )
 
         worst = np.inf

@@ -22,18 +22,23 @@ import numpy as np
 from quadc.gaits.builder import GaitBuilder, GaitError
 from quadc.gaits.climbing import EDGE_MARGIN, choose_foothold
 from quadc.gaits.transitions import feet_in_the_air, resting_pose
+from quadc.mission import Stones
 from quadc.robot import LEGS, pitch_quat
 
 #: Walking distance d of one crawling cycle [m].
 CRAWL_STRIDE = 0.15
 #: Clearance of the lifted body and wheels over the worst-case terrain top [m].
 BODY_CLEARANCE = 0.025
+#: How far behind its plan a crawling robot may be, for the wheels' lift [m].
+CRAWL_LAG = 0.15
 #: Least horizontal gap between a resting wheel's rim and an edge [m].
-WHEEL_EDGE_MARGIN = 0.02
+WHEEL_EDGE_MARGIN = 0.05
 #: Closest a crawling foot comes to its hip, along x [m] (see :func:`crawl_to`).
 CRAWL_NEAR = 0.2
+#: A crawling foot aims this fraction of stone_size above a stones case floor [-].
+STONE_LOW = 0.5
 #: Clearance of the feet in phase 4 over the worst-case top [m].
-FEET_CLEARANCE = 0.035
+FEET_CLEARANCE = 0.05
 
 
 def _lift_height(b: GaitBuilder, x0: float, x1: float) -> float:
@@ -44,7 +49,10 @@ def _lift_height(b: GaitBuilder, x0: float, x1: float) -> float:
     need = float(b.terrain.top(xs).max()) + robot.body_size[2] / 2 + BODY_CLEARANCE
     r = robot.wheel_radius
     for wheel in robot.wheel_in_base:
-        xs = np.linspace(x0 + wheel[0] - r, x1 + wheel[0] + r, 100)
+        # Clear of what lies up to CRAWL_LAG behind the planned path too: a crawl over stones
+        # slips back a little each cycle (MuJoCo: 10 cm over a 1.5 m case), and a wheel still
+        # over the case's end must not drag into it.
+        xs = np.linspace(x0 + wheel[0] - r - CRAWL_LAG, x1 + wheel[0] + r, 100)
         drop = -wheel[2] + r
         need = max(need, float(b.terrain.top(xs).max()) + drop + BODY_CLEARANCE)
     return need
@@ -84,6 +92,20 @@ def _step_length(b: GaitBuilder, x: float, wanted: float, goal_x: float) -> floa
     return wanted
 
 
+def _aim(b: GaitBuilder, leg: int, x: float) -> np.ndarray:
+    """Where a crawling foot aims at x: the support surface, or among stones the lowest top.
+
+    Stones stand half to all of ``stone_size`` high: a foot aimed at the lowest top meets a
+    stone at most half a size early (a foot pushed into a stone drives its servos to the
+    effort limit), and over a hole hangs at most that much above the case floor.
+    """
+    p = b.foot_on_ground(leg, x)
+    for placed in b.terrain.placed:
+        if isinstance(placed.segment, Stones) and placed.x0 <= x < placed.x1:
+            p[2] += STONE_LOW * placed.segment.stone_size
+    return p
+
+
 def crawl_to(b: GaitBuilder, goal_x: float, stride: float = CRAWL_STRIDE) -> None:
     """Crawl until the body centre rests at ``goal_x`` (it starts resting, feet planted).
 
@@ -111,9 +133,8 @@ def crawl_to(b: GaitBuilder, goal_x: float, stride: float = CRAWL_STRIDE) -> Non
             fx = choose_foothold(intervals, float(b.stance.feet[leg, 0]), want, 0.45)
             if fx is None:
                 raise GaitError(where, f"{LEGS[leg]} has no safe foothold ahead")
-            targets[leg] = b.foot_on_ground(leg, fx)
-        b.add(feet_in_the_air(b, targets, where, gait="crawling", clearance=FEET_CLEARANCE),
-              where)
+            targets[leg] = _aim(b, leg, fx)
+        b.add(feet_in_the_air(b, targets, where, gait="crawling", clearance=FEET_CLEARANCE), where)
         z_lift = max(_lift_height(b, x, x_new), float(b.stance.base[2]) + 0.02)
         rest_z, rest_pitch = resting_pose(b, x_new)
         b.move_body(np.array([x, 0.0, z_lift]), 0.0, gait="crawling", body_contact=False)

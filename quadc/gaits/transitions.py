@@ -398,29 +398,46 @@ def feet_in_the_air(
     raise GaitError(where, "the feet cannot move through the air clear of the terrain")
 
 
+def _wheel_support(b: GaitBuilder, centre_x: float) -> float:
+    """Height of the lowest point of a wheel's rim resting over ``centre_x`` [m].
+
+    The rim is a circle: over an edge it rests on the corner, higher the nearer the corner is
+    to the wheel's centre, so the height varies continuously with the wheel's x.
+    """
+    r = b.robot.wheel_radius
+    u = np.linspace(-r, r, 41)
+    ground = b.terrain.height(centre_x + u)
+    return float((ground + np.sqrt(np.maximum(r * r - u * u, 0.0)) - r).max())
+
+
 def resting_pose(b: GaitBuilder, x: float) -> tuple[float, float]:
     """Base height and pitch of the body resting on its wheels with its centre at x.
 
-    Each pair of wheels rests on the highest ground under its rims, looked for where the
-    wheels are once the body has pitched (a few centimetres from where they would be level).
+    Each pair of wheels rests its rims on the ground under it (on a corner, over an edge),
+    looked for where the wheels are once the body has pitched (a few centimetres from where
+    they would be level): a fixed point, found by iterating to a micro-radian.
     """
     wheels = b.robot.wheel_in_base
-    r = b.robot.wheel_radius
     front = [k for k in range(4) if wheels[k, 0] > 0]
     hind = [k for k in range(4) if wheels[k, 0] < 0]
     drop = resting_height(b.robot)
     span = float(wheels[front[0], 0] - wheels[hind[0], 0])
-    pitch = 0.0
-    for _ in range(4):
 
-        def support(ks: list[int], pitch: float = pitch) -> float:
+    def supports(pitch: float) -> tuple[float, float]:
+        def at(ks: list[int]) -> float:
             wx, wz = wheels[ks[0], 0], wheels[ks[0], 2]
-            centre = x + wx * math.cos(pitch) + wz * math.sin(pitch)
-            xs = centre + np.linspace(-r, r, 9)
-            return float(b.terrain.height(xs).max())
+            return _wheel_support(b, x + wx * math.cos(pitch) + wz * math.sin(pitch))
 
-        hf, hh = support(front), support(hind)
-        pitch = math.asin((hh - hf) / span)
+        return at(front), at(hind)
+
+    pitch = 0.0
+    for _ in range(50):
+        hf, hh = supports(pitch)
+        new = math.asin((hh - hf) / span)
+        if abs(new - pitch) < 1e-6:
+            break
+        pitch = 0.5 * (pitch + new)  # damped: a wheel beside an edge moves as the body pitches
+    hf, hh = supports(pitch)
     return (hf + hh) / 2 + drop * math.cos(pitch), pitch
 
 

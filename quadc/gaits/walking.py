@@ -169,10 +169,16 @@ def _step(
             continue
         if nudge and not current - 0.01 <= target_x <= current + params.max_step:
             continue
+        mark = (len(b.pieces), b.stance, len(b.events))
         try:
             _step_to(b, leg, target_x, params, knee_rule, before_swing, where)
             return
-        except LegTerrainError as err:
+        except GaitError as err:
+            if not nudge and not isinstance(err, LegTerrainError):
+                raise
+            # A nudged foothold that does not work either: undo what it added, try the next.
+            del b.pieces[mark[0] :], b.events[mark[2] :]
+            b.stance = mark[1]
             first = first or err
     assert first is not None  # the un-nudged foothold was tried
     raise first
