@@ -37,7 +37,9 @@ where the plan thinks the body is, over the whole run. The verdict (:attr:`SimRe
 the final body x within :data:`GOAL_TOLERANCE` of the goal, position tracking within
 :data:`POSITION_TOLERANCE`, attitude within :data:`ATTITUDE_TOLERANCE_DEG`, no fall, and no
 link other than a foot touching the terrain (the wheels and the body may while the table says
-the body rests, ``body_contact`` = 1, or the configuration is ``sprawling``), no foot touching
+the body rests, ``body_contact`` = 1, or the configuration is ``sprawling``; a shank may brush
+a stone while its own foot stands on that stones case, as the checker allows — the stones are
+loose, and the simulator's fixed boxes are harder than them), no foot touching
 it in the middle of a swing (a stumble, or a leg that never lifts), and no two links of the
 robot touching. Servo saturation is reported, not judged: the checker owns the torque limit.
 
@@ -692,6 +694,30 @@ def _swing_rows(traj: Trajectory, robot: Robot, terrain: Terrain) -> np.ndarray:
     return (beyond & airborne) | far
 
 
+def _stance_on_stones(traj: Trajectory, robot: Robot, terrain: Terrain) -> np.ndarray:
+    """Rows (N, 4) where a foot is planted (loaded) over a stones case."""
+    kin = robot.kinematics(traj.base_position, traj.base_quat, traj.joints)
+    x = kin.feet()[..., 0]
+    over = (terrain.kind(x.ravel()) == "stones").reshape(x.shape)
+    return over & np.asarray(traj.contacts, dtype=bool)
+
+
+def _brushes_loose_stone(c: ContactInterval, on_stones: np.ndarray, rate: int) -> bool:
+    """A shank against a stone while its own foot stands on that case, all along the touch.
+
+    The stones are loose (DESIGN §3) and unknown to the planner: a foot that goes down among
+    them may meet one with the end of its shank, which the checker allows; the simulator's
+    stones are fixed boxes, harder than loose ones, and such a touch is noted, not judged.
+    """
+    if not (c.link.endswith("_SHANK") and c.other == "stone"):
+        return False
+    leg = LEGS.index(c.link[:2])
+    rows = np.arange(
+        max(0, math.floor(c.start * rate)), min(on_stones.shape[0], math.ceil(c.end * rate) + 1)
+    )
+    return bool(rows.size) and bool(on_stones[rows, leg].all())
+
+
 _PAIR_OK, _PAIR_BAD, _PAIR_BAD_UNLESS_RESTING, _PAIR_FOOT = range(4)
 
 
@@ -965,6 +991,16 @@ def simulate(
         for c in contacts
         if not c.link.endswith("_FOOT") or c.end - c.start >= SWING_CONTACT_MIN_S
     )
+    on_stones = _stance_on_stones(traj, robot, terrain)
+    brushed = tuple(c for c in contacts if _brushes_loose_stone(c, on_stones, traj.rate_hz))
+    contacts = tuple(c for c in contacts if c not in brushed)
+    if brushed:
+        longest = max(c.end - c.start for c in brushed)
+        notes.append(
+            f"{len(brushed)} touch(es) of a shank against a stone beside its planted foot "
+            f"(longest {longest:.2f} s), allowed: a loose stone gives way, as the checker "
+            "allows it"
+        )
 
     replay = times > 0.0
     sat_any = saturated[replay].any(axis=1) if replay.any() else np.zeros(0, dtype=bool)

@@ -11,13 +11,15 @@ from quadc.capability import (
     CASE_HEIGHT_FRACTION,
     EDGE_MARGIN,
     GAP_FRACTION,
+    MAX_STAIR_STEEPNESS,
+    MAX_STONE_SIZE,
+    MAX_STONES_CASE_HEIGHT,
+    MIN_DOORSILL_DEPTH,
     STEP_RISE_FRACTION,
-    STONE_CLEARANCE_FRACTION,
     capability,
     capability_violations,
     check_capability,
 )
-from quadc.configurations import resting_height
 from quadc.exceptions import CapabilityError
 from quadc.limits import DEFAULT_THRESHOLDS
 from quadc.mission import load_mission, parse_mission
@@ -36,20 +38,25 @@ def test_limits_of_thu_quad2(robot):
     cap = capability(robot)
     assert cap.leg_span == pytest.approx(0.6)  # thigh and shank 0.3 m each (paper §III)
     assert cap.stance_height == pytest.approx(0.45)
-    assert cap.max_step_rise.value == pytest.approx(STEP_RISE_FRACTION * 0.6) == 0.24
-    assert cap.max_doorsill_height.value == pytest.approx(0.24)
+    assert cap.max_step_rise.value == pytest.approx(STEP_RISE_FRACTION * 0.6) == 0.21
+    assert cap.max_doorsill_height.value == pytest.approx(0.21)
+    assert cap.min_doorsill_depth.value == MIN_DOORSILL_DEPTH == 0.20
+    assert cap.max_stair_steepness.value == MAX_STAIR_STEEPNESS == 0.75
     assert cap.min_tread.value == pytest.approx(2 * (robot.foot_radius + EDGE_MARGIN))
-    assert cap.max_gap_width.value == pytest.approx(GAP_FRACTION * 0.6)
+    assert cap.max_gap_width.value == pytest.approx(GAP_FRACTION * 0.6) == 0.27
     assert cap.max_case_height.value == pytest.approx(CASE_HEIGHT_FRACTION * 0.6)
     assert cap.max_slope_angle.value == pytest.approx(math.atan(0.6) - math.radians(4))
-    clearance = resting_height(robot) - robot.body_size[2] / 2
-    assert cap.max_stone_size.value == pytest.approx(STONE_CLEARANCE_FRACTION * clearance)
+    assert cap.max_stones_case_height.value == MAX_STONES_CASE_HEIGHT == 0.08
+    assert cap.max_stone_size.value == MAX_STONE_SIZE == 0.04
     for limit in (
         cap.max_step_rise,
+        cap.max_stair_steepness,
+        cap.min_doorsill_depth,
         cap.min_tread,
         cap.max_slope_angle,
         cap.max_gap_width,
         cap.max_case_height,
+        cap.max_stones_case_height,
         cap.max_stone_size,
         cap.max_doorsill_height,
     ):
@@ -60,8 +67,11 @@ def test_limits_of_thu_quad2(robot):
 def test_the_papers_obstacles_are_within_reach(robot):
     cap = capability(robot)
     assert cap.max_doorsill_height.value >= 0.15  # §V-A doorsill
+    assert cap.min_doorsill_depth.value <= 0.20
     assert cap.max_step_rise.value >= 0.15 and cap.min_tread.value <= 0.20  # steep stairs
+    assert cap.max_stair_steepness.value >= 0.15 / 0.20
     assert cap.max_case_height.value >= 0.07  # §V-B wooden cases
+    assert cap.max_stones_case_height.value >= 0.07
     assert cap.max_stone_size.value >= 0.04  # §V-B stones
 
 
@@ -88,21 +98,35 @@ def _mission(*segments: str, extra: str = ""):
             "terrain.1 (doorsill)",
             "height",
             "0.25 m",
-            "0.24 m",
+            "0.21 m",
         ),
         (
-            "type: stairs, steps: 2, rise: 0.3, run: 0.3",
-            "terrain.1 (stairs)",
-            "rise",
-            "0.3 m",
-            "0.24 m",
+            "type: doorsill, height: 0.15, depth: 0.15",
+            "terrain.1 (doorsill)",
+            "depth",
+            "0.15 m",
+            "0.2 m",
         ),
         (
-            "type: stairs, steps: 2, rise: -0.3, run: 0.3",
+            "type: stairs, steps: 2, rise: 0.22, run: 0.3",
             "terrain.1 (stairs)",
             "rise",
-            "0.3 m",
-            "0.24 m",
+            "0.22 m",
+            "0.21 m",
+        ),
+        (
+            "type: stairs, steps: 2, rise: -0.22, run: 0.3",
+            "terrain.1 (stairs)",
+            "rise",
+            "0.22 m",
+            "0.21 m",
+        ),
+        (
+            "type: stairs, steps: 2, rise: 0.15, run: 0.16",
+            "terrain.1 (stairs)",
+            "steepness",
+            "0.9375 (rise/run)",
+            "0.75 (rise/run)",
         ),
         (
             "type: stairs, steps: 2, rise: 0.1, run: 0.08",
@@ -119,7 +143,7 @@ def _mission(*segments: str, extra: str = ""):
             "26.9638 deg",
         ),
         ("type: slope, length: 1, rise: -1", "terrain.1 (slope)", "angle", "45 deg", "26.9638 deg"),
-        ("type: gap, width: 0.35", "terrain.1 (gap)", "width", "0.35 m", "0.3 m"),
+        ("type: gap, width: 0.28", "terrain.1 (gap)", "width", "0.28 m", "0.27 m"),
         (
             "type: sand, length: 1, height: 0.15, sink: 0.02",
             "terrain.1 (sand)",
@@ -128,18 +152,18 @@ def _mission(*segments: str, extra: str = ""):
             "0.12 m",
         ),
         (
-            "type: stones, length: 1, height: 0.15, stone_size: 0.04",
+            "type: stones, length: 1, height: 0.09, stone_size: 0.04",
             "terrain.1 (stones)",
             "height",
-            "0.15 m",
-            "0.12 m",
+            "0.09 m",
+            "0.08 m",
         ),
         (
-            "type: stones, length: 1, height: 0.07, stone_size: 0.09",
+            "type: stones, length: 1, height: 0.07, stone_size: 0.05",
             "terrain.1 (stones)",
             "stone_size",
-            "0.09 m",
-            "0.0825 m",
+            "0.05 m",
+            "0.04 m",
         ),
     ],
 )
@@ -161,9 +185,16 @@ def test_adjacent_gaps_add_up(robot):
     assert "gaps after it" in err.reason
 
 
-def test_a_narrow_doorsill_is_stepped_over(robot):
-    mission, terrain = _mission("type: doorsill, height: 0.1, depth: 0.03")
-    check_capability(mission, terrain, robot)
+def test_a_value_written_at_its_limit_is_within_reach(robot):
+    # 2 × (0.025 + 0.05) is 0.15000000000000002 and a gap's hole 0.27000000000000024 wide.
+    mission, terrain = _mission(
+        "type: stairs, steps: 2, rise: 0.1125, run: 0.15",
+        "type: flat, length: 1",
+        "type: gap, width: 0.27",
+        "type: flat, length: 1",
+        "type: doorsill, height: 0.21, depth: 0.2",
+    )
+    assert capability_violations(mission, terrain, robot) == []
 
 
 def test_a_slippery_mission_tightens_its_own_slope_limit(robot):
@@ -185,6 +216,7 @@ def test_every_violation_is_listed_in_course_order(robot):
         ("terrain.1 (doorsill)", "height"),
         ("terrain.3 (stairs)", "rise"),
         ("terrain.3 (stairs)", "run"),
+        ("terrain.3 (stairs)", "steepness"),
     ]
     with pytest.raises(CapabilityError) as info:
         check_capability(mission, terrain, robot)

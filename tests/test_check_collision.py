@@ -153,3 +153,32 @@ def test_a_slope_is_measured_on_its_pitched_box() -> None:
     result = collisions(slope_table(angle_deg=20.0), terrain)
     assert result.violations == []
     assert 0 < result.summary["min_clearance"] < 0.1
+
+
+def _sand(height: float, sink: float) -> Terrain:
+    return Terrain.from_mission(
+        mission(
+            "schema_version: 1\nterrain:\n  - {type: flat, length: 0.2}\n"
+            f"  - {{type: sand, length: 1.6, height: {height}, sink: {sink}}}\n"
+            "  - {type: flat, length: 1.0}\n"
+        )
+    )
+
+
+def test_sand_yields_to_a_shank_down_to_its_loaded_surface_not_further() -> None:
+    # Feet on the loaded surface of sand that sinks 6 cm: the shanks' ends are 2.9 cm below
+    # the rim, in sand that gives way to them as to the feet; 1 cm lower they are not.
+    table = shift_table()
+    on_loaded = damaged(table, base_position=table.base_position + [1.0, 0.0, 0.08 - 0.06])
+    assert collisions(on_loaded, _sand(0.08, 0.06)).violations == []
+    firm = collisions(on_loaded, _sand(0.08, 0.0)).violations  # the same place, no sink
+    assert {v.leg for v in firm} == {"LF", "RF", "LH", "RH"}
+    assert all(
+        v.message.startswith(f"{v.leg}_SHANK penetrates terrain.1 (sand) by 28.") for v in firm
+    )
+    deeper = damaged(on_loaded, base_position=on_loaded.base_position - [0.0, 0.0, 0.04])
+    found = collisions(deeper, _sand(0.08, 0.06)).violations
+    assert {v.leg for v in found} == {"LF", "RF", "LH", "RH"}
+    assert all(
+        v.message.startswith(f"{v.leg}_SHANK penetrates terrain.1 (sand) by 8.") for v in found
+    )

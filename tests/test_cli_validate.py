@@ -343,7 +343,7 @@ def test_beyond_reach_exits_1_naming_the_segment_and_line(tmp_path):
     result = run(file)
     assert result.exit_code == 1, result.output
     assert result.stderr.startswith(f"error: {file}:10:5: terrain.1 (doorsill): height 0.3 m")
-    assert "the limit is 0.24 m" in result.stderr
+    assert "the limit is 0.21 m" in result.stderr
 
 
 def test_all_files_are_validated_and_the_worst_code_wins(tmp_path):

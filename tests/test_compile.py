@@ -157,3 +157,26 @@ def test_a_mission_beyond_reach_fails_naming_the_segment():
     with pytest.raises(CapabilityError) as info:
         compile_mission(parse_mission(text, "high.yaml"))
     assert "terrain.1 (doorsill)" in str(info.value) and "high.yaml:4" in str(info.value)
+
+
+#: Courses the property test (tests/test_capability_property.py) once found infeasible.
+FOUND = {
+    # A short sand case: a steep shank's cylinder reached over the far wall's corner, beside
+    # the points the planner sampled straight below it (the corners are checked now).
+    "sand_wall_corner": "{type: sand, length: 0.865, height: 0.088, sink: 0.015}",
+    # A high drop, then a steep slope: the feet roll as the shanks pitch and turn at once;
+    # taken as one finite rotation the rolling slid the sole 1.02 mm (now summed in steps).
+    "drop_then_slope": "{type: stairs, steps: 1, rise: -0.204, run: 0.35}\n"
+    "  - {type: flat, length: 1.5}\n"
+    "  - {type: slope, length: 1.213, angle_deg: 18.66}",
+}
+
+
+@pytest.mark.parametrize("name", sorted(FOUND))
+def test_courses_the_property_test_found_compile_clean(name):
+    text = (
+        "schema_version: 1\nterrain:\n  - {type: flat, length: 1.2}\n"
+        f"  - {FOUND[name]}\n  - {{type: flat, length: 1.5}}\n"
+    )
+    result = compile_mission(parse_mission(text, f"{name}.yaml"))
+    assert result.report.ok, [v.message for v in result.report.violations[:5]]

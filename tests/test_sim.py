@@ -439,3 +439,25 @@ def test_missing_mujoco_names_the_extra(
     with pytest.raises(SimulatorUnavailableError, match=r"pip install quadc\[sim\]") as info:
         build_model(robot, flat)
     assert info.value.exit_code == 2
+
+
+def test_a_shank_may_brush_a_stone_only_beside_its_own_planted_foot() -> None:
+    from quadc.sim import ContactInterval, _brushes_loose_stone
+
+    on_stones = np.zeros((300, 4), dtype=bool)
+    on_stones[100:200, 1] = True  # RF planted on a stones case from 1.0 s to 2.0 s
+    brush = ContactInterval("RF_SHANK", "stone", 3, 1.2, 1.5)
+    assert _brushes_loose_stone(brush, on_stones, 100)
+    # Beyond the stance (the foot swings), another leg's shank, the case itself, a thigh.
+    assert not _brushes_loose_stone(
+        ContactInterval("RF_SHANK", "stone", 3, 1.8, 2.2), on_stones, 100
+    )
+    assert not _brushes_loose_stone(
+        ContactInterval("LF_SHANK", "stone", 3, 1.2, 1.5), on_stones, 100
+    )
+    assert not _brushes_loose_stone(
+        ContactInterval("RF_SHANK", "stones_case", 3, 1.2, 1.5), on_stones, 100
+    )
+    assert not _brushes_loose_stone(
+        ContactInterval("RF_THIGH", "stone", 3, 1.2, 1.5), on_stones, 100
+    )

@@ -6,7 +6,8 @@ thighs, shanks — must stay farther than :attr:`~quadc.limits.Thresholds.cleara
 touching counts) from the solid terrain (sand at its unloaded rim, the laid stones), and the
 body and its wheels must not come closer than it at other times; merely touching is the
 contact check's business there, which knows lift-off and touch-down (the sample where the
-wheels leave the ground). A shank whose foot stands over a stones case may also touch a laid
+wheels leave the ground). Shanks meet sand at its loaded surface, not its rim: sand gives way
+to a shank as to a foot. A shank whose foot stands over a stones case may also touch a laid
 stone: the foot goes down to the case floor among stones whose layout nobody planning the
 motion can know (DESIGN §3), and a loose stone against a lower leg is what the paper's robot
 met too (§V-B). The case floor and walls stay forbidden. Legs must stay farther than the
@@ -83,6 +84,7 @@ class _Terrain:
         poses = ctx.shape_poses
         n = ctx.n
         self.legs = geom.indices("HIP", "THIGH", "SHANK")
+        self.shanks = geom.indices("SHANK")
         self.body = geom.indices("base", "WHEEL")
         self.distance = np.full((n, len(geom)), np.inf)
         self.box = np.full((n, len(geom)), -1)  # nearest box, where measured exactly
@@ -145,12 +147,22 @@ class _Terrain:
             radii.append(np.full(c.shape[0] * c.shape[1], geom.shapes[g].cover_radius))
             owners.append(np.repeat(at, c.shape[1]))
         points, radius, owner = map(np.concatenate, (centres, radii, owners))
-        sets: tuple[tuple[BoxSet, bool], ...] = ((terrain.solid, False), (terrain.stones, True))
-        for boxes, is_stone in sets:
-            sphere, box = boxes.near(points, radius, cutoff)
+        # Shanks meet the sand at its loaded surface (TerrainGeometry.yielding), all else at
+        # its rim; both views list the same boxes in the same order.
+        shank = np.isin(shapes[owner], self.shanks)
+        sets: tuple[tuple[BoxSet, bool, np.ndarray], ...] = (
+            (terrain.solid, False, ~shank),
+            (terrain.yielding, False, shank),
+            (terrain.stones, True, np.ones_like(shank)),
+        )
+        for boxes, is_stone, mine in sets:
+            if not mine.any():
+                continue
+            sphere, box = boxes.near(points[mine], radius[mine], cutoff)
             if sphere.size == 0:
                 continue
-            pairs = np.unique(np.stack([owner[sphere], box], axis=1), axis=0)
+            sphere_owner = owner[mine][sphere]
+            pairs = np.unique(np.stack([sphere_owner, box], axis=1), axis=0)
             objects = boxes.coal_objects
             for c_index, b in pairs.tolist():
                 k, g = int(rows[c_index]), int(shapes[c_index])

@@ -10,6 +10,9 @@ The terrain is :meth:`quadc.terrain.Terrain.boxes` (the ONE terrain truth), seen
   stones, which it cannot know, may hold them up to that much higher).
 - ``solid``: what nothing but a loaded contact may enter: the columns with the sand at its rim
   (unloaded), plus ``stones``, the laid stones.
+- ``yielding``: ``solid`` as a shank meets it: the sand at its loaded surface. Sand gives way
+  to a shank as far as to a foot: the end of a shank over a foot sunk into the sand sinks with
+  it (the gaits plan shanks against the same surface).
 - ``envelope``: ``solid`` without the stones but each stones case raised by its stone size, a
   set of few boxes that contains every stone: distances to it are lower bounds of distances to
   ``solid``, which makes it the broad phase.
@@ -240,6 +243,7 @@ class TerrainGeometry:
     Attributes:
         support: where loaded feet and resting wheels stand, with their bands.
         solid: columns with the sand unloaded; what no link may enter (with ``stones``).
+        yielding: ``solid`` with the sand at its loaded surface, for the shanks.
         stones: the laid stones.
         envelope: ``solid`` with each stones case raised to cover its stones.
         loose: which ``support`` boxes are stones cases' floors, covered by stones the planner
@@ -248,6 +252,7 @@ class TerrainGeometry:
 
     support: BoxSet
     solid: BoxSet
+    yielding: BoxSet
     stones: BoxSet
     envelope: BoxSet
     loose: np.ndarray  # (len(support),): the support box is a stones case's floor
@@ -256,7 +261,7 @@ class TerrainGeometry:
     def of(cls, terrain: Terrain) -> TerrainGeometry:
         """The views of one terrain."""
         support, bands, solid, envelope, loose = [], [], [], [], []
-        stones = []
+        stones, yielding = [], []
         for box in terrain.boxes():
             if box.kind == "stone":
                 stones.append(box)
@@ -275,10 +280,12 @@ class TerrainGeometry:
             loose.append(box.kind == "stones_case")
             bands.append(band)
             solid.append(rim)
+            yielding.append(box)
             envelope.append(cover)
         return cls(
             support=BoxSet.of(support, bands),
             solid=BoxSet.of(solid),
+            yielding=BoxSet.of(yielding),
             stones=BoxSet.of(stones),
             envelope=BoxSet.of(envelope),
             loose=np.array(loose, dtype=bool),

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -55,6 +56,15 @@ LEG_TERRAIN_CLEARANCE = 0.0005
 #: approximates them by their axes.
 THIGH_RADIUS = 0.02
 SHANK_RADIUS = 0.018
+
+
+def _segment_point_distance(a: np.ndarray, b: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """Distances (N, K) from points p (K, 2) to the segments a–b (N, 2)."""
+    ab = (b - a)[:, None, :]
+    ap = p[None, :, :] - a[:, None, :]
+    length2 = np.maximum((ab * ab).sum(axis=-1), 1e-18)
+    t = np.clip((ap * ab).sum(axis=-1) / length2, 0.0, 1.0)
+    return np.linalg.norm(ap - t[..., None] * ab, axis=-1)
 
 
 class GaitError(InfeasibleError):
@@ -213,7 +223,22 @@ class GaitBuilder:
                     ]
                 )
                 worst = min(worst, float((flat[:, 2] - radius - under).min()))
+            # The edges' corners against the link's cylinder in the x–z plane: beside a
+            # steep link, a wall's corner comes nearer than the samples straight below show.
+            corners = self._corners
+            if corners.size:
+                for a, b, radius in (
+                    (hip, knee, THIGH_RADIUS),
+                    (knee, knee + shank_end * (foot - knee), SHANK_RADIUS),
+                ):
+                    gap = _segment_point_distance(a[:, [0, 2]], b[:, [0, 2]], corners) - radius
+                    worst = min(worst, float(gap.min()))
         return worst
+
+    @cached_property
+    def _corners(self) -> np.ndarray:
+        """Upper corners (x, z) of the terrain's edges (K, 2) [m]."""
+        return np.array([(e.x, e.z_high) for e in self.terrain.edges]).reshape(-1, 2)
 
     def com_along(self, piece: Piece, sigma: np.ndarray = _PROBE) -> np.ndarray:
         """CoM (M, 3) of the robot along a piece."""

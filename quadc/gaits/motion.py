@@ -159,6 +159,10 @@ def rotation_vector(rot: np.ndarray) -> np.ndarray:
     return skew * scale[..., None]
 
 
+#: σ samples on which a BodyMove integrates its feet's rolling (each step a fraction of a degree).
+_ROLL_GRID = np.linspace(0.0, 1.0, 129)
+
+
 def shank_rotations(robot: Robot, pitch: np.ndarray, joints: np.ndarray) -> np.ndarray:
     """World orientation of each leg's shank (and foot) (M, 4, 3, 3)."""
     return robot.shank_rotations(pitch_quat(np.atleast_1d(pitch)), joints)
@@ -204,7 +208,7 @@ class BodyMove(Piece):
         self.normals = np.asarray(normals, dtype=float)
         self._base_end = np.asarray(base, dtype=float)
         self._pitch_end = float(pitch)
-        self._rot0 = shank_rotations(robot, np.array([start.pitch]), start.solve(robot)[None])[0]
+        self._turn_grid: np.ndarray | None = None
         self.end = start.with_(
             base=self._base_end,
             pitch=self._pitch_end,
@@ -220,25 +224,49 @@ class BodyMove(Piece):
         pitch = self.start.pitch + s * (self._pitch_end - self.start.pitch)
         return base, pitch
 
-    def _solve(self, robot: Robot, sigma: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Rolled foot centres (M, 4, 3) and joints (M, 12) along the move (a fixed point:
-        each pass moves the feet by less than r/leg ≈ 1/20 of the last correction)."""
+    def _ik(self, robot: Robot, sigma: np.ndarray, feet: np.ndarray) -> np.ndarray:
         base, pitch = self._pose(sigma)
         rot = quat_to_matrix(pitch_quat(pitch))
+        feet_in_base = np.einsum("mji,mkj->mki", rot, feet - base[:, None, :])
+        return solve_legs(robot, feet_in_base, self.start.knees, context=self.gait)
+
+    def _turns(self, robot: Robot) -> np.ndarray:
+        """The shanks' rolled rotation vectors on :data:`_ROLL_GRID` (G, 4, 3), from σ = 0.
+
+        Rolling is path-dependent when the shank turns about more than one axis (a body
+        shift with a pitch change): the contact point moves by the integral of r (ω × n), so
+        the turns are summed over small steps, as the slip check sums them, not taken as one
+        finite rotation. A fixed point: each pass moves the feet by less than
+        r/leg ≈ 1/20 of the last correction.
+        """
+        if self._turn_grid is None:
+            sigma = _ROLL_GRID
+            _, pitch = self._pose(sigma)
+            feet = np.broadcast_to(self.start.feet, (sigma.size, 4, 3)).copy()
+            turn = np.zeros((sigma.size, 4, 3))
+            for _ in range(self._ROLL_ITERATIONS):
+                rot = shank_rotations(robot, pitch, self._ik(robot, sigma, feet))
+                steps = rotation_vector(rot[1:] @ np.swapaxes(rot[:-1], -1, -2))
+                turn = np.concatenate([np.zeros((1, 4, 3)), np.cumsum(steps, axis=0)])
+                feet = self._rolled(robot, turn)
+            self._turn_grid = turn
+        return self._turn_grid
+
+    def _rolled(self, robot: Robot, turn: np.ndarray) -> np.ndarray:
         rolling = self.start.contacts.astype(float)[None, :, None] * robot.foot_radius
-        feet = np.broadcast_to(self.start.feet, (base.shape[0], 4, 3)).copy()
+        return self.start.feet + rolling * np.cross(turn, self.normals[None])
 
-        def ik(feet: np.ndarray) -> np.ndarray:
-            feet_in_base = np.einsum("mji,mkj->mki", rot, feet - base[:, None, :])
-            return solve_legs(robot, feet_in_base, self.start.knees, context=self.gait)
-
-        for _ in range(self._ROLL_ITERATIONS):
-            turn = rotation_vector(
-                shank_rotations(robot, pitch, ik(feet)) @ np.swapaxes(self._rot0, -1, -2)[None]
-            )
-            feet = self.start.feet + rolling * np.cross(turn, self.normals[None])
+    def _solve(self, robot: Robot, sigma: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Rolled foot centres (M, 4, 3) and joints (M, 12) along the move: the turns of
+        :meth:`_turns`, interpolated in σ."""
+        grid = self._turns(robot)
+        flat = grid.reshape(grid.shape[0], -1)
+        turn = np.stack(
+            [np.interp(sigma, _ROLL_GRID, flat[:, j]) for j in range(flat.shape[1])], axis=-1
+        ).reshape(sigma.size, 4, 3)
+        feet = self._rolled(robot, turn)
         # The joints are those of the feet returned, so that pieces join exactly.
-        return feet, ik(feet)
+        return feet, self._ik(robot, sigma, feet)
 
     def _evaluate(self, robot: Robot, sigma: np.ndarray) -> PathPoints:
         base, pitch = self._pose(sigma)
