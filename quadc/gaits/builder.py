@@ -216,12 +216,9 @@ class GaitBuilder:
             ):
                 flat = samples.reshape(-1, 3)
                 # The highest terrain across the link's width: a wall beside it counts.
-                under = np.maximum.reduce(
-                    [
-                        surface(flat[:, 0] + du)
-                        for du in (-radius, -radius / 2, 0.0, radius / 2, radius)
-                    ]
-                )
+                du = radius * np.array([-1.0, -0.5, 0.0, 0.5, 1.0])
+                under = surface((flat[:, 0][None, :] + du[:, None]).ravel())
+                under = under.reshape(du.size, -1).max(axis=0)
                 worst = min(worst, float((flat[:, 2] - radius - under).min()))
             # The edges' corners against the link's cylinder in the x–z plane: beside a
             # steep link, a wall's corner comes nearer than the samples straight below show.
