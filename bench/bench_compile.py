@@ -6,7 +6,11 @@ python bench/bench_compile.py [missions/NAME.yaml ...]
 
 For each mission: the wall time of ``compile_mission`` (plan, IK, time law, checks;
 ``--profile`` breaks it down), the planned motion's duration, and their ratio — how many
-seconds of motion one second of compiling produces.
+seconds of motion one second of compiling produces; and the motion's duration against two
+lower bounds of it: the pure joint-speed bound (Σ over samples of max_j |Δq_j| / v_max, which
+ignores acceleration) and the rest-to-rest bound (each piece of a static gait starts and ends at
+rest; per piece, the slowest coordinate's bang-bang time over its travel at the speed and
+acceleration limits, the body's included).
 """
 
 from __future__ import annotations
@@ -17,9 +21,45 @@ import sys
 import time
 from pathlib import Path
 
-from quadc.compiler import compile_mission
+import numpy as np
+
+from quadc import timing
+from quadc.compiler import Compiled, compile_mission
 
 ROOT = Path(__file__).resolve().parent.parent
+
+
+def _bang_bang(travel: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
+    """Least rest-to-rest time over ``travel`` at speed ``v`` and acceleration ``a``."""
+    cruise = travel >= v * v / a
+    return np.where(cruise, travel / v + v / a, 2.0 * np.sqrt(travel / a))
+
+
+def rest_to_rest_bound(result: Compiled) -> float:
+    """Σ over pieces of the slowest coordinate's bang-bang time over its travel [s]."""
+    s = result.samples
+    coords = np.column_stack([s.joints, s.base, s.pitch])
+    v = np.concatenate(
+        [
+            result.robot.velocity_limit,
+            np.full(3, timing.BASE_SPEED),
+            [timing.PITCH_SPEED],
+        ]
+    )
+    a = np.concatenate(
+        [
+            np.full(12, result.mission.limits.joint_accel),
+            np.full(3, timing.BASE_ACCEL),
+            [timing.PITCH_ACCEL],
+        ]
+    )
+    total = 0.0
+    for k in np.unique(s.piece_index[s.piece_index >= 0]):
+        rows = np.flatnonzero(s.piece_index == k)
+        rows = np.concatenate([[max(rows[0] - 1, 0)], rows])  # from the sample before it
+        travel = np.abs(np.diff(coords[rows], axis=0)).sum(axis=0)
+        total += float(_bang_bang(travel, v, a).max())
+    return total
 
 
 def main(argv: list[str]) -> None:
@@ -29,7 +69,10 @@ def main(argv: list[str]) -> None:
     )
     compile_mission(paths[0])  # warm imports and caches outside the timing
     total_motion = total_wall = 0.0
-    print(f"{'mission':<18} {'compile [s]':>11} {'motion [s]':>10} {'motion/compile':>14}")
+    print(
+        f"{'mission':<18} {'compile [s]':>11} {'motion [s]':>10} {'motion/compile':>14} "
+        f"{'/speed bound':>12} {'/rest-to-rest':>13}"
+    )
     for path in paths:
         profiler = cProfile.Profile() if profile else None
         start = time.perf_counter()
@@ -42,7 +85,12 @@ def main(argv: list[str]) -> None:
         motion = result.trajectory.duration
         total_motion += motion
         total_wall += wall
-        print(f"{path.stem:<18} {wall:>11.1f} {motion:>10.1f} {motion / wall:>13.1f}x")
+        speed = motion / result.samples.bound
+        rest = motion / rest_to_rest_bound(result)
+        print(
+            f"{path.stem:<18} {wall:>11.1f} {motion:>10.1f} {motion / wall:>13.1f}x "
+            f"{speed:>11.2f}x {rest:>12.2f}x"
+        )
         if profiler:
             pstats.Stats(profiler).sort_stats("cumulative").print_stats(25)
     ratio = total_motion / total_wall

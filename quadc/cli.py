@@ -16,6 +16,7 @@ from collections.abc import Callable
 from typing import Any, TypeVar
 
 import click
+from rich import box
 from rich.console import Console
 
 from quadc import __version__
@@ -543,17 +544,22 @@ def print_plan(compiled: Any) -> None:
             f"{run.x_start:6.3f} – {run.x_end:6.3f}",
         )
     out.print(timeline)
-    params = Table(title="gait parameters per segment", title_justify="left")
-    for heading in ("segment", "x [m]", "gait", "configuration rule", "d [m]", "swing [m]"):
-        params.add_column(escape(heading))
-    params.columns[0].no_wrap = True
+    params = Table(
+        title=escape("gait parameters per segment [m]: x, walking distance d, swing clearance"),
+        title_justify="left",
+        box=box.SIMPLE_HEAD,
+        pad_edge=False,
+        collapse_padding=True,
+    )
+    for heading in ("segment", "x", "gait", "configuration", "d", "swing"):
+        params.add_column(escape(heading), no_wrap=True)
     placed = {p.segment.index: p for p in compiled.terrain.placed}
     for seg in compiled.plan.segments:
         p = placed[seg.segment.index]
         clearance = f"{seg.clearance:.2f}" if seg.clearance else "-"
         params.add_row(
             escape(seg.segment.where),
-            f"{p.x0:.2f} – {p.x1:.2f}",
+            f"{p.x0:.2f}–{p.x1:.2f}",
             seg.gait,
             seg.configuration,
             f"{seg.stride:.2f}",
