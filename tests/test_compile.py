@@ -166,6 +166,9 @@ FOUND = {
     "sand_wall_corner": "{type: sand, length: 0.865, height: 0.088, sink: 0.015}",
     # A high drop, then a steep slope: the feet roll as the shanks pitch and turn at once;
     # taken as one finite rotation the rolling slid the sole 1.02 mm (now summed in steps).
+    # Out of a 8.6 cm sand case that sinks 2.3 cm: the foothold is only 6.3 cm lower, but the
+    # foot steps down over the rim, and a knee bent backward laid its shank on the wall.
+    "sand_exit_over_the_rim": "{type: sand, length: 1.1, height: 0.086, sink: 0.023}",
     "drop_then_slope": "{type: stairs, steps: 1, rise: -0.204, run: 0.35}\n"
     "  - {type: flat, length: 1.5}\n"
     "  - {type: slope, length: 1.213, angle_deg: 18.66}",

@@ -221,10 +221,19 @@ def _step_to(
 
 
 def _apply_knee_rule(b: GaitBuilder, leg: int, target: np.ndarray, where: str) -> None:
-    """Flip the knee before a swing whose foothold is higher (→ backward) or lower (→ forward)."""
-    rise = float(target[2] - b.stance.feet[leg, 2])
+    """Flip the knee before a swing whose foothold is higher (→ backward) or lower (→ forward).
+
+    Lower also counts from the highest top the swing passes over: a foot stepping out of a
+    sand case over its wall steps down from the rim, whatever the sand's sink.
+    """
+    start = b.stance.feet[leg]
+    rise = float(target[2] - start[2])
+    xs = np.linspace(float(start[0]), float(target[0]), 33)
+    peak = float(np.nanmax(b.terrain.top(xs), initial=-np.inf))
+    drop = peak + b.robot.foot_radius - float(target[2])
     knee = int(b.stance.knees[leg])
-    if (rise > KNEE_RULE_STEP and knee > 0) or (rise < -KNEE_RULE_STEP and knee < 0):
+    lower = rise < -KNEE_RULE_STEP or drop > KNEE_RULE_STEP
+    if (rise > KNEE_RULE_STEP and knee > 0) or (lower and knee < 0):
         b.events.append((float(b.stance.base[0]), f"{LEGS[leg]} knee flip"))
         flip_leg(b, leg, where)
         b.stance = b.stance.with_(configuration=configuration_of(b.stance.knees))
