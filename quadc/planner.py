@@ -131,7 +131,9 @@ def walk_params(
 def switch_for(terrain: Terrain, target_x: float, lookahead: float = 0.0) -> Configuration | None:
     """The whole-robot configuration a front foot landing at ``target_x`` calls for, if any.
 
-    Stairs or slopes going up: backward_standing; going down: forward_standing. A sand case
+    Stairs or slopes going up: backward_standing; going down: forward_standing. Before a
+    doorsill, backward_standing (its front face is a riser; on it the per-leg knee rule
+    switches each leg as it steps down, Fig. 15). A sand case
     is stepped into over its rim, a step up: backward_standing (a knee bent forward leans its
     shank over the case wall ahead, where a few centimetres of drift put it on the rim).
     ``lookahead`` also counts segments that start that far ahead of the foot: a knee bent the
@@ -139,6 +141,8 @@ def switch_for(terrain: Terrain, target_x: float, lookahead: float = 0.0) -> Con
     """
     for placed in terrain.placed:
         seg = placed.segment
+        if isinstance(seg, Doorsill) and placed.x0 - lookahead <= target_x < placed.x0:
+            return Configuration.BACKWARD  # on the sill, the per-leg rule takes over
         if not isinstance(seg, Stairs | Slope | Sand):
             continue
         if placed.x0 - lookahead <= target_x < placed.x1:

@@ -169,6 +169,19 @@ FOUND = {
     # Out of a 8.6 cm sand case that sinks 2.3 cm: the foothold is only 6.3 cm lower, but the
     # foot steps down over the rim, and a knee bent backward laid its shank on the wall.
     "sand_exit_over_the_rim": "{type: sand, length: 1.1, height: 0.086, sink: 0.023}",
+    # A foot planted on a slope's kink touches two faces and can roll along neither: at the
+    # foot of a 21.7° slope it slid 1.2 mm, at the top of a 24.2° one it rose 2.5 mm off the
+    # surface. Feet keep a foot radius from kinks now.
+    "kink_at_the_foot_of_a_slope": "{type: slope, length: 1.271, angle_deg: -21.7}",
+    "kink_at_the_top_of_a_slope": "{type: slope, length: 0.893, angle_deg: 24.24}\n"
+    "  - {type: flat, length: 1.5}\n"
+    "  - {type: doorsill, height: 0.087, depth: 0.2}",
+    # Off the stones the robot stands outward (knees forward in front); a front knee bent
+    # forward overhung a 0.21 m doorsill's face. Before a doorsill the robot stands backward.
+    "stones_then_a_high_doorsill": "{type: stones, length: 0.928, height: 0.05, "
+    "stone_size: 0.031, seed: 1000}\n"
+    "  - {type: flat, length: 1.5}\n"
+    "  - {type: doorsill, height: 0.21, depth: 0.356}",
     "drop_then_slope": "{type: stairs, steps: 1, rise: -0.204, run: 0.35}\n"
     "  - {type: flat, length: 1.5}\n"
     "  - {type: slope, length: 1.213, angle_deg: 18.66}",

@@ -143,16 +143,26 @@ class GaitBuilder:
 
     def normals_under(self, feet: np.ndarray) -> np.ndarray:
         """Surface normals (4, 3) under foot centres (4, 3): tilted on slopes, else up."""
-        angle = self.terrain.slope_angle(feet[:, 0])
-        return np.stack([-np.sin(angle), np.zeros(4), np.cos(angle)], axis=1)
+        return self.normal_at(feet[:, 0])
+
+    def normal_at(self, x: np.ndarray) -> np.ndarray:
+        """Surface normals (..., 3) under foot centres at x (...,), as the checks take them."""
+        angle = np.asarray(self.terrain.slope_angle(x), dtype=float)
+        return np.stack([-np.sin(angle), np.zeros_like(angle), np.cos(angle)], axis=-1)
 
     def body_move(
         self, stance: Stance, base: np.ndarray, pitch: float, **labels: object
     ) -> BodyMove:
         """A BodyMove from ``stance`` whose loaded feet roll (see :class:`BodyMove`)."""
         return BodyMove(
-            stance, base, pitch, robot=self.robot, normals=self.normals_under(stance.feet), **labels
-        )  # type: ignore[arg-type]
+            stance,
+            base,
+            pitch,
+            robot=self.robot,
+            normals=self.normals_under(stance.feet),
+            normal_at=self.normal_at,
+            **labels,  # type: ignore[arg-type]
+        )
 
     # -- pieces -----------------------------------------------------------------------------
     def add(self, piece: Piece, where: str = "") -> Piece:

@@ -21,6 +21,7 @@ import math
 import numpy as np
 
 from quadc.configurations import stance_height
+from quadc.mission import Slope
 from quadc.robot import Robot
 from quadc.terrain import Terrain
 
@@ -53,9 +54,30 @@ def body_pose(robot: Robot, feet: np.ndarray) -> tuple[float, float]:
 
 
 def foothold_intervals(terrain: Terrain, robot: Robot) -> list[tuple[float, float]]:
-    """Where a foot centre may stand: the terrain's safe footholds for this robot's feet."""
+    """Where a foot centre may stand: the terrain's safe footholds for this robot's feet.
+
+    Also a foot radius from every slope kink: a planted foot rolls as its shank turns, and a
+    sphere on a kink touches two faces, so it can roll along neither (on a convex kink it
+    leaves the surface, in a concave one it slides).
+    """
     margin = robot.foot_radius + EDGE_MARGIN
-    return [(f.x0, f.x1) for f in terrain.safe_footholds(margin) if f.x1 > f.x0]
+    safe = [(f.x0, f.x1) for f in terrain.safe_footholds(margin) if f.x1 > f.x0]
+    kinks = sorted(
+        {x for p in terrain.placed if isinstance(p.segment, Slope) for x in (p.x0, p.x1)}
+    )
+    r = robot.foot_radius
+    out = []
+    for x0, x1 in safe:
+        start = x0
+        for k in kinks:
+            if k + r <= start or k - r >= x1:
+                continue
+            if k - r > start:
+                out.append((start, k - r))
+            start = max(start, k + r)
+        if x1 > start:
+            out.append((start, x1))
+    return out
 
 
 def choose_foothold(

@@ -17,6 +17,7 @@ Pieces are timed later (:mod:`quadc.timing`) rest to rest.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -183,6 +184,9 @@ class BodyMove(Piece):
         gait: gait label.
         robot: the robot (for the rolling feet).
         normals: surface normals under the feet (4, 3).
+        normal_at: the surface normal under foot centres at x (..., ) → (..., 3), where a
+            rolling foot may cross a slope's kink (a slope meeting a flat or another slope);
+            None: the normals above hold all along.
         configuration: configuration label while moving.
         body_contact: whether the body rests on its wheels at the end (the start's value is
             kept at σ = 0; in between the body is off its wheels unless both ends rest).
@@ -199,16 +203,19 @@ class BodyMove(Piece):
         gait: str,
         robot: Robot,
         normals: np.ndarray,
+        normal_at: Callable[[np.ndarray], np.ndarray] | None = None,
         configuration: str | None = None,
         body_contact: bool | None = None,
     ) -> None:
         self.start = start
+        self.normal_at = normal_at
         self.gait = gait
         self.configuration = configuration or start.configuration
         self.normals = np.asarray(normals, dtype=float)
         self._base_end = np.asarray(base, dtype=float)
         self._pitch_end = float(pitch)
         self._turn_grid: np.ndarray | None = None
+        self._path_grid: np.ndarray | None = None
         self.end = start.with_(
             base=self._base_end,
             pitch=self._pitch_end,
@@ -250,7 +257,32 @@ class BodyMove(Piece):
                 turn = np.concatenate([np.zeros((1, 4, 3)), np.cumsum(steps, axis=0)])
                 feet = self._rolled(robot, turn)
             self._turn_grid = turn
+            self._path_grid = self._over_kinks(robot, steps) if self._near_kink() else None
         return self._turn_grid
+
+    def _near_kink(self) -> bool:
+        """Whether a loaded foot may roll across a change of the surface normal."""
+        if self.normal_at is None:
+            return False
+        x = self.start.feet[:, 0][self.start.contacts]
+        around = self.normal_at(np.concatenate([x - 0.03, x + 0.03]))
+        return not np.allclose(around, around[:1], atol=1e-12, rtol=0.0)
+
+    def _over_kinks(self, robot: Robot, steps: np.ndarray) -> np.ndarray:
+        """Foot centres on the grid (G, 4, 3), rolled step by step with the normal under
+        each foot as it goes (the average of the normals before and after each step, as
+        the slip check takes them)."""
+        assert self.normal_at is not None
+        rolling = self.start.contacts.astype(float)[:, None] * robot.foot_radius
+        feet = np.empty((steps.shape[0] + 1, 4, 3))
+        feet[0] = self.start.feet
+        normal = self.normal_at(feet[0, :, 0])
+        for k, step in enumerate(steps, start=1):
+            guess = feet[k - 1] + rolling * np.cross(step, normal)
+            after = self.normal_at(guess[:, 0])
+            feet[k] = feet[k - 1] + rolling * np.cross(step, 0.5 * (normal + after))
+            normal = self.normal_at(feet[k, :, 0])
+        return feet
 
     def _rolled(self, robot: Robot, turn: np.ndarray) -> np.ndarray:
         rolling = self.start.contacts.astype(float)[None, :, None] * robot.foot_radius
@@ -260,11 +292,13 @@ class BodyMove(Piece):
         """Rolled foot centres (M, 4, 3) and joints (M, 12) along the move: the turns of
         :meth:`_turns`, interpolated in σ."""
         grid = self._turns(robot)
+        if self._path_grid is not None:  # over a kink: the rolled path itself
+            grid = self._path_grid
         flat = grid.reshape(grid.shape[0], -1)
-        turn = np.stack(
+        values = np.stack(
             [np.interp(sigma, _ROLL_GRID, flat[:, j]) for j in range(flat.shape[1])], axis=-1
         ).reshape(sigma.size, 4, 3)
-        feet = self._rolled(robot, turn)
+        feet = values if self._path_grid is not None else self._rolled(robot, values)
         # The joints are those of the feet returned, so that pieces join exactly.
         return feet, self._ik(robot, sigma, feet)
 
