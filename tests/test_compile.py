@@ -182,6 +182,12 @@ FOUND = {
     "stone_size: 0.031, seed: 1000}\n"
     "  - {type: flat, length: 1.5}\n"
     "  - {type: doorsill, height: 0.21, depth: 0.356}",
+    # Down steep stairs Rule 1 pitched the body 25° and brought its hind wheels within 1 mm of
+    # the landing above; the front legs, stretched down the stairs, could not lift it. The body
+    # now turns further nose-down, about its centre, until its wheels clear by 2 cm.
+    "hind_wheels_over_the_landing": "{type: stairs, steps: 3, rise: -0.186, run: 0.32}\n"
+    "  - {type: flat, length: 1.5}\n"
+    "  - {type: doorsill, height: 0.03, depth: 0.272}",
     "drop_then_slope": "{type: stairs, steps: 1, rise: -0.204, run: 0.35}\n"
     "  - {type: flat, length: 1.5}\n"
     "  - {type: slope, length: 1.213, angle_deg: 18.66}",

@@ -50,6 +50,9 @@ _PROBE = np.linspace(0.0, 1.0, 17)
 _VALIDATE = np.linspace(0.0, 1.0, 65)
 
 
+#: Least gap the planner leaves between the walking body (its underside, its wheels) and the
+#: terrain's top [m]; the checker counts 2 mm as resting.
+BODY_CLEARANCE = 0.02
 #: Least gap the planner leaves between a thigh or shank and the terrain [m].
 LEG_TERRAIN_CLEARANCE = 0.0005
 #: Radii of the thigh and shank collision cylinders (robot/README.md) [m], as the planner
@@ -408,7 +411,7 @@ class GaitBuilder:
             except ValueError:  # no deeper point in this triangle
                 break
             try:
-                base = self._base_for_com(com_xy, base_z, pitch, landing)
+                base, pitch = self._base_for_com(com_xy, base_z, pitch, landing)
                 trial = Stance(
                     base,
                     pitch,
@@ -476,12 +479,45 @@ class GaitBuilder:
 
     def _base_for_com(
         self, com_xy: np.ndarray, base_z: float, pitch: float, landing: np.ndarray | None = None
-    ) -> np.ndarray:
-        """Base position (3,) whose CoM projects onto ``com_xy`` with the feet planted.
+    ) -> tuple[np.ndarray, float]:
+        """Base position (3,) and pitch whose CoM projects onto ``com_xy``, the feet planted.
 
         The height is Rule 2's ``base_z``, lowered at every step as far as the planted feet (and
-        the ``landing`` ones) need to stay within the span limit.
+        the ``landing`` ones) need to stay within the span limit. The pitch is Rule 1's, unless
+        the body's underside or a wheel then comes within :data:`BODY_CLEARANCE` of the terrain
+        (steep stairs going down bring the hind wheels onto the landing above, where the front
+        legs, stretched down the stairs, cannot lift the body): the body turns about its centre,
+        away from the terrain at its low end, until it clears.
         """
+        for _ in range(4):
+            base = self._fit_com(com_xy, base_z, pitch, landing)
+            rot = quat_to_matrix(pitch_quat(np.array([pitch])))[0]
+            deficit, lever = self._body_deficit(base, rot)
+            if deficit <= 0.0 or abs(lever) < 0.05:
+                break
+            pitch += np.sign(-lever) * (deficit + 1e-4) / abs(lever)
+        return base, pitch
+
+    def _body_deficit(self, base: np.ndarray, rot: np.ndarray) -> tuple[float, float]:
+        """How far the body's underside and wheels are below BODY_CLEARANCE over the terrain's
+        top [m], and the x of the lowest such point in the base frame [m]."""
+        r = self.robot
+        half = r.body_size / 2
+        corners = np.array(
+            [[sx * half[0], sy * half[1], -half[2]] for sx in (-1, 1) for sy in (-1, 1)]
+        )
+        local = np.concatenate([corners, r.wheel_in_base])
+        points = base + local @ rot.T
+        points[4:, 2] -= r.wheel_radius  # a wheel's lowest point, whatever the pitch
+        gap = np.nan_to_num(self.terrain.top(points[:, 0]), nan=-np.inf) + BODY_CLEARANCE
+        short = gap - points[:, 2]
+        k = int(np.argmax(short))
+        return float(short[k]), float(local[k, 0])
+
+    def _fit_com(
+        self, com_xy: np.ndarray, base_z: float, pitch: float, landing: np.ndarray | None
+    ) -> np.ndarray:
+        """Base position (3,) whose CoM projects onto ``com_xy`` at this pitch (see above)."""
         base = np.array([self.stance.base[0], self.stance.base[1], base_z])
         quat = pitch_quat(np.array([pitch]))[0]
         rot = quat_to_matrix(quat[None])[0]
