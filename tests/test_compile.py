@@ -188,6 +188,11 @@ FOUND = {
     "hind_wheels_over_the_landing": "{type: stairs, steps: 3, rise: -0.186, run: 0.32}\n"
     "  - {type: flat, length: 1.5}\n"
     "  - {type: doorsill, height: 0.03, depth: 0.272}",
+    # Resting pitched over a stones case's end, the body sat 2 mm low: its wheels' centres are
+    # a radius above their rims' lowest points, not a radius turned by the pitch.
+    "resting_pitched_over_a_case_end": "{type: gap, width: 0.227}\n"
+    "  - {type: flat, length: 1.5}\n"
+    "  - {type: stones, length: 1.5, height: 0.08, stone_size: 0.032, seed: 298}",
     "drop_then_slope": "{type: stairs, steps: 1, rise: -0.204, run: 0.35}\n"
     "  - {type: flat, length: 1.5}\n"
     "  - {type: slope, length: 1.213, angle_deg: 18.66}",

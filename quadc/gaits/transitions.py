@@ -438,7 +438,10 @@ def resting_pose(b: GaitBuilder, x: float) -> tuple[float, float]:
             break
         pitch = 0.5 * (pitch + new)  # damped: a wheel beside an edge moves as the body pitches
     hf, hh = supports(pitch)
-    return (hf + hh) / 2 + drop * math.cos(pitch), pitch
+    # The rims' lowest points are hf, hh: the wheels' centres are a radius above them, and the
+    # base is the centres' offset, turned by the pitch, above those.
+    r = b.robot.wheel_radius
+    return (hf + hh) / 2 + r + (drop - r) * math.cos(pitch), pitch
 
 
 __all__ = [
