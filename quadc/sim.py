@@ -676,8 +676,13 @@ def _body_rest_rows(traj: Trajectory) -> np.ndarray:
     return _widen(rest, math.ceil(BODY_CONTACT_GRACE_S * traj.rate_hz))
 
 
-def _swing_rows(traj: Trajectory, robot: Robot, terrain: Terrain) -> np.ndarray:
-    """Rows (N, 4) where a foot must not touch the terrain.
+def _planned_feet(traj: Trajectory, robot: Robot) -> np.ndarray:
+    """Foot centres (N, 4, 3) of the table, by forward kinematics."""
+    return robot.kinematics(traj.base_position, traj.base_quat, traj.joints).feet()
+
+
+def _swing_rows(traj: Trajectory, robot: Robot, terrain: Terrain, feet: np.ndarray) -> np.ndarray:
+    """Rows (N, 4) where a foot must not touch the terrain (``feet``: :func:`_planned_feet`).
 
     In swing, beyond the grace time of a stance, where the table holds the foot clearly in
     the air (:data:`SWING_AIRBORNE`) — or, whatever the table's height, far from any stance
@@ -687,17 +692,14 @@ def _swing_rows(traj: Trajectory, robot: Robot, terrain: Terrain) -> np.ndarray:
     rate = traj.rate_hz
     beyond = ~_widen(loaded, math.ceil(SWING_CONTACT_GRACE_S * rate))
     far = ~_widen(loaded, math.ceil(SWING_FAR_S * rate))
-    kin = robot.kinematics(traj.base_position, traj.base_quat, traj.joints)
-    feet = kin.feet()
     top = terrain.top(feet[..., 0].ravel()).reshape(feet.shape[:2])
     airborne = feet[..., 2] - robot.foot_radius - top > SWING_AIRBORNE
     return (beyond & airborne) | far
 
 
-def _stance_on_stones(traj: Trajectory, robot: Robot, terrain: Terrain) -> np.ndarray:
+def _stance_on_stones(traj: Trajectory, terrain: Terrain, feet: np.ndarray) -> np.ndarray:
     """Rows (N, 4) where a foot is planted (loaded) over a stones case."""
-    kin = robot.kinematics(traj.base_position, traj.base_quat, traj.joints)
-    x = kin.feet()[..., 0]
+    x = feet[..., 0]
     over = (terrain.kind(x.ravel()) == "stones").reshape(x.shape)
     return over & np.asarray(traj.contacts, dtype=bool)
 
@@ -858,7 +860,8 @@ def simulate(
     # Rows (for each step) at which the wheels and body may touch the terrain.
     step_rows = np.clip(np.rint(times * rate).astype(int), 0, traj.n - 1)
     resting = _body_rest_rows(traj)[step_rows]
-    swinging = _swing_rows(traj, robot, terrain)[step_rows]
+    planned_feet = _planned_feet(traj, robot)
+    swinging = _swing_rows(traj, robot, terrain, planned_feet)[step_rows]
     is_foot = sim.geom_role == _GEOM_FOOT
     foot_leg = np.full(m.ngeom, -1, dtype=np.int64)
     for gid, link in sim.geom_link.items():
@@ -991,7 +994,7 @@ def simulate(
         for c in contacts
         if not c.link.endswith("_FOOT") or c.end - c.start >= SWING_CONTACT_MIN_S
     )
-    on_stones = _stance_on_stones(traj, robot, terrain)
+    on_stones = _stance_on_stones(traj, terrain, planned_feet)
     brushed = tuple(c for c in contacts if _brushes_loose_stone(c, on_stones, traj.rate_hz))
     contacts = tuple(c for c in contacts if c not in brushed)
     if brushed:

@@ -100,9 +100,9 @@ def _aim(b: GaitBuilder, leg: int, x: float) -> np.ndarray:
     effort limit), and over a hole hangs at most that much above the case floor.
     """
     p = b.foot_on_ground(leg, x)
-    for placed in b.terrain.placed:
-        if isinstance(placed.segment, Stones) and placed.x0 <= x < placed.x1:
-            p[2] += STONE_LOW * placed.segment.stone_size
+    seg = int(b.terrain.segment_at(x))
+    if seg >= 0 and isinstance(b.terrain.segments[seg], Stones):
+        p[2] += STONE_LOW * b.terrain.segments[seg].stone_size
     return p
 
 
