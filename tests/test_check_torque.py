@@ -127,3 +127,32 @@ def test_holds_are_solved_once_with_the_same_answer() -> None:
     every = solve_statics(robot, ctx.kin, ctx.loaded, ctx.normals, 0.6)
     assert np.allclose(ctx.statics.torques, every.torques, atol=1e-7)
     assert (ctx.statics.solved == every.solved).all()
+
+
+def test_the_active_set_shortcut_gives_qpoases_optimum_on_a_whole_mission(monkeypatch) -> None:
+    """Most samples are solved on a neighbour's active set and certified by their KKT
+    conditions (statics._solve_all); the answer is the optimum qpOASES finds on every sample,
+    over the crawl's wheels, three-leg stances and slopes of a reference mission."""
+    from quadc.check import statics as module
+    from tests.missions import compiled
+
+    result = compiled("sand_stones")
+    ctx = CheckContext(result.trajectory, result.terrain, result.robot, result.mission.limits)
+    args = (ctx.robot, ctx.kin, ctx.loaded, ctx.normals, result.mission.limits.friction)
+    by_qpoases = []
+    solve_rows = module._solve_rows
+
+    def counted(problem, rows, batch):
+        by_qpoases.append(rows.size)
+        return solve_rows(problem, rows, batch)
+
+    monkeypatch.setattr(module, "_solve_rows", counted)
+    fast = solve_statics(*args)
+    assert sum(by_qpoases) < 0.2 * ctx.n  # the shortcut carries most samples
+    monkeypatch.setattr(module, "_SEED_EVERY", 1)  # qpOASES alone, every sample
+    exact = solve_statics(*args)
+    assert fast.solved.all() and exact.solved.all()
+    assert ctx.loaded[:, 4:].any() and (ctx.loaded[:, :4].sum(axis=1) == 3).any()
+    assert np.abs(fast.torque_fraction - exact.torque_fraction).max() < 1e-8
+    # Off the worst joint the forces are not unique (the QP's ε decides between them).
+    assert np.abs(fast.residual - exact.residual).max() < 1e-9

@@ -19,7 +19,11 @@ torque, a constant taken outside the QP. The tiny ``ε`` makes the optimum uniqu
 
 Build once, solve many: samples are grouped by their set of loaded contacts; for each set one
 qpOASES ``casadi.conic`` with exactly those variables is built, cached, and mapped over batches.
-Every answer is verified in NumPy (balance, cones, recomputed torques against ``t``).
+Neighbouring samples share their optimal active set, mostly: qpOASES solves one sample in
+16, the others are solved on the active set of a solved neighbour by one small linear solve
+each and accepted only where their KKT conditions certify the optimum (``_solve_all``); the
+rest go to qpOASES too. Every answer is verified in NumPy (balance, cones, recomputed torques
+against ``t``).
 
 When no balancing forces exist (the centre of mass outside the support, or a slope steeper
 than friction allows) the QP is infeasible. Such samples — and any whose answer fails
@@ -33,6 +37,7 @@ from __future__ import annotations
 
 import contextlib
 import ctypes
+import dataclasses
 import io
 import os
 from collections.abc import Iterator
@@ -53,6 +58,11 @@ _PENALTY = 1e3  # exact-penalty weight of the balance slack (far above any multi
 _BATCH = 128
 _VERIFY_TOL = 1e-7
 _BALANCE_TOL = 1e-6  # unbalanced fraction of the weight still counted as balanced
+_SEED_EVERY = 16  # qpOASES solves every 16th sample; the others start from its active set
+_ACTIVE_TOL = 1e-10  # a multiplier beyond this marks its constraint active
+_DUAL_TOL = 1e-9  # a multiplier of the wrong sign within this is taken as zero
+_CHUNK = 2048  # samples assembled and solved together (a multiple of _SEED_EVERY)
+_KKT_DELTA = 1e-14  # the regularisation δ of the KKT system's multiplier block
 
 
 @dataclass(frozen=True)
@@ -115,14 +125,50 @@ def _flush_c_stdio() -> None:
         ctypes.CDLL(None).fflush(None)
 
 
+def tangent_basis(normals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Two unit vectors (..., 3) that span each contact's tangent plane, right-handed with n."""
+    nx, ny, nz = normals[..., 0], normals[..., 1], normals[..., 2]
+    # n × e_x where n is not near e_x, else n × e_y
+    use_x = np.abs(nx) < 0.9
+    zero = np.zeros_like(nx)
+    t1 = np.stack(
+        [np.where(use_x, zero, -nz), np.where(use_x, nz, zero), np.where(use_x, -ny, nx)],
+        axis=-1,
+    )
+    t1 /= np.linalg.norm(t1, axis=-1, keepdims=True)
+    t2 = np.stack(
+        [
+            ny * t1[..., 2] - nz * t1[..., 1],
+            nz * t1[..., 0] - nx * t1[..., 2],
+            nx * t1[..., 1] - ny * t1[..., 0],
+        ],
+        axis=-1,
+    )
+    return t1, t2
+
+
+def _face_angles(faces: int) -> tuple[np.ndarray, np.ndarray]:
+    angles = 2 * np.pi * np.arange(faces) / faces
+    return np.cos(angles), np.sin(angles)
+
+
 def tangent_directions(normals: np.ndarray, faces: int = _FACES) -> np.ndarray:
     """Unit directions (..., faces, 3) evenly spaced in each contact's tangent plane."""
-    helper = np.where(np.abs(normals[..., 0:1]) < 0.9, [1.0, 0.0, 0.0], [0.0, 1.0, 0.0])
-    t1 = np.cross(normals, helper)
-    t1 /= np.linalg.norm(t1, axis=-1, keepdims=True)
-    t2 = np.cross(normals, t1)
-    angles = 2 * np.pi * np.arange(faces) / faces
-    return np.cos(angles)[:, None] * t1[..., None, :] + np.sin(angles)[:, None] * t2[..., None, :]
+    t1, t2 = tangent_basis(normals)
+    cos, sin = _face_angles(faces)
+    return cos[:, None] * t1[..., None, :] + sin[:, None] * t2[..., None, :]
+
+
+def cone_values(normals: np.ndarray, forces: np.ndarray, friction: float) -> np.ndarray:
+    """``u_i·f - μ cos(π/8) n·f`` (..., faces) of the octagonal cones: ``<= 0`` inside."""
+    t1, t2 = tangent_basis(normals)
+    cos, sin = _face_angles(_FACES)
+    along = (t1 * forces).sum(axis=-1), (t2 * forces).sum(axis=-1), (normals * forces).sum(axis=-1)
+    return (
+        cos * along[0][..., None]
+        + sin * along[1][..., None]
+        - friction * np.cos(np.pi / _FACES) * along[2][..., None]
+    )
 
 
 def contact_points(robot: Robot, kin: Kinematics, normals: np.ndarray) -> np.ndarray:
@@ -201,6 +247,15 @@ def _conic(layout: _Layout, batch: int) -> _Conic:
 
 
 @dataclass(frozen=True)
+class _Answer:
+    """qpOASES's answers for M samples: the variables and the multipliers of rows and bounds."""
+
+    x: np.ndarray  # (M, nx)
+    lam_a: np.ndarray  # (M, na)
+    lam_x: np.ndarray  # (M, nx)
+
+
+@dataclass(frozen=True)
 class _Problem:
     """Numeric data of the QPs of M samples sharing one layout."""
 
@@ -275,7 +330,7 @@ def _build(
     return _Problem(layout, a, lba, uba, h, g, lbx, ubx)
 
 
-def _solve_block(problem: _Problem, rows: np.ndarray) -> np.ndarray | None:
+def _solve_block(problem: _Problem, rows: np.ndarray) -> _Answer | None:
     """Solve the samples ``rows`` of a problem in one mapped call.
 
     Returns None when the mapped call fails as a whole (CasADi's map stops at the first
@@ -296,15 +351,22 @@ def _solve_block(problem: _Problem, rows: np.ndarray) -> np.ndarray | None:
         np.tile(problem.ubx, batch),
     ]
     x = np.zeros(layout.nx * batch)
+    lam_a = np.zeros(layout.na * batch)
+    lam_x = np.zeros(layout.nx * batch)
     buffer = conic.buffer
     for i, values in enumerate(inputs):
         buffer.set_arg(i, memoryview(values))  # type: ignore[attr-defined]
-    buffer.set_res(0, memoryview(x))  # type: ignore[attr-defined]
+    for i, values in ((0, x), (2, lam_a), (3, lam_x)):  # outputs: x, cost, lam_a, lam_x
+        buffer.set_res(i, memoryview(values))  # type: ignore[attr-defined]
     with _quiet_stdout():
         conic.evaluate()  # type: ignore[operator]
     if buffer.ret() != 0 and batch > 1:  # type: ignore[attr-defined]
         return None
-    return x.reshape(batch, layout.nx)
+    return _Answer(
+        x.reshape(batch, layout.nx),
+        lam_a.reshape(batch, layout.na),
+        lam_x.reshape(batch, layout.nx),
+    )
 
 
 def _verify(problem: _Problem, x: np.ndarray) -> np.ndarray:
@@ -320,23 +382,143 @@ def _verify(problem: _Problem, x: np.ndarray) -> np.ndarray:
     return ok
 
 
-def _solve_all(problem: _Problem, batch: int) -> tuple[np.ndarray, np.ndarray]:
-    """Solve every sample in batches; returns the answers and which failed verification.
+def _solve_rows(problem: _Problem, rows: np.ndarray, batch: int) -> _Answer:
+    """qpOASES's answers for the samples ``rows``, in mapped calls of ``batch`` samples.
 
     A batch whose mapped call fails is bisected until the failing samples stand alone, so a
     good table costs one call per batch and a bad one a few more.
     """
-    m = problem.a.shape[0]
-    x = np.empty((m, problem.layout.nx))
-    pending = [np.arange(s, min(s + batch, m)) for s in range(0, m, batch)][::-1]
+    layout = problem.layout
+    out = _Answer(
+        np.empty((rows.size, layout.nx)),
+        np.empty((rows.size, layout.na)),
+        np.empty((rows.size, layout.nx)),
+    )
+    pending = [np.arange(s, min(s + batch, rows.size)) for s in range(0, rows.size, batch)][::-1]
     while pending:
-        rows = pending.pop()
-        answer = _solve_block(problem, rows)
+        part = pending.pop()
+        answer = _solve_block(problem, rows[part])
         if answer is None:
-            half = rows.shape[0] // 2
-            pending += [rows[half:], rows[:half]]
+            half = part.shape[0] // 2
+            pending += [part[half:], part[:half]]
         else:
-            x[rows] = answer
+            out.x[part], out.lam_a[part], out.lam_x[part] = answer.x, answer.lam_a, answer.lam_x
+    return out
+
+
+def _active_sets(problem: _Problem, answer: _Answer) -> np.ndarray:
+    """The active constraints of qpOASES's answers (M, na + nx), one code per row.
+
+    Rows are the constraint rows, then the variable bounds: ``2`` an equality, ``1`` an
+    active upper bound (positive multiplier), ``-1`` an active lower bound, ``0`` inactive.
+    """
+    equal = np.concatenate([problem.lba == problem.uba, np.zeros_like(answer.lam_x, dtype=bool)], 1)
+    lam = np.concatenate([answer.lam_a, answer.lam_x], axis=1)
+    codes = np.where(lam > _ACTIVE_TOL, 1, np.where(lam < -_ACTIVE_TOL, -1, 0))
+    return np.where(equal, 2, codes).astype(np.int8)
+
+
+def _solve_on_active_set(problem: _Problem, rows: np.ndarray, codes: np.ndarray) -> tuple:
+    """The QPs of ``rows`` solved as if ``codes`` (m, na + nx; see :func:`_active_sets`) were
+    their active sets.
+
+    Holding its active constraints ``C`` as equalities, a sample's optimum solves the KKT
+    system ``[H Cᵀ; C -δI] [x; λ] = [-g; b]`` (δ tiny, which keeps it regular when rows are
+    dependent). Where ``x`` satisfies every other constraint and each multiplier has its
+    bound's sign, the KKT conditions hold and, the QP being strictly convex, ``x`` is its
+    unique optimum. All samples are solved in one batch: each system is padded to the largest
+    active set with rows ``λ = 0``; where the active rows are as many as the variables (a
+    vertex) the system splits into ``C x = b`` and ``Cᵀ λ = -(g + H x)``. Returns ``x``
+    (m, nx) and which samples' multipliers have their bounds' signs (m,); primal
+    feasibility is the caller's to verify.
+    """
+    layout = problem.layout
+    nx, m = layout.nx, rows.size
+    active = codes != 0
+    k = int(active.sum(axis=1).max())
+    which = np.argsort(~active, axis=1, kind="stable")[:, :k]  # active rows first
+    valid = np.take_along_axis(active, which, axis=1)
+    code = np.take_along_axis(codes, which, axis=1)
+    is_row = which < layout.na
+    row = np.minimum(which, layout.na - 1)
+    variable = np.maximum(which - layout.na, 0)
+    c = np.where(is_row[..., None], problem.a[rows[:, None], row], np.eye(nx)[variable])
+    c *= valid[..., None]
+    at_upper = code != -1
+    bound = np.where(
+        is_row,
+        np.where(at_upper, problem.uba[rows[:, None], row], problem.lba[rows[:, None], row]),
+        np.where(at_upper, problem.ubx[variable], problem.lbx[variable]),
+    )
+    bound = np.where(valid, bound, 0.0)
+    x = np.empty((m, nx))
+    lam = np.empty((m, k))
+    square = valid.sum(axis=1) == nx
+    if k >= nx and square.any():
+        # As many independent active rows as variables (a vertex, the usual case): C x = b
+        # and Cᵀ λ = -(g + H x), two small solves instead of the whole KKT system.
+        cs, bs = c[square, :nx], bound[square, :nx]
+        try:
+            xs = np.linalg.solve(cs, bs[..., None])[..., 0]
+            ls = np.linalg.solve(cs.transpose(0, 2, 1), -(problem.g + problem.h * xs)[..., None])
+        except np.linalg.LinAlgError:  # a singular set: the whole system below decides
+            square[:] = False
+        else:
+            x[square], lam[square] = xs, 0.0
+            lam[np.flatnonzero(square)[:, None], np.arange(nx)] = ls[..., 0]
+    rest = ~square
+    if rest.any():
+        mr = int(rest.sum())
+        kkt = np.zeros((mr, nx + k, nx + k))
+        kkt[:, np.arange(nx), np.arange(nx)] = problem.h
+        kkt[:, :nx, nx:] = c[rest].transpose(0, 2, 1)
+        kkt[:, nx:, :nx] = c[rest]
+        kkt[:, np.arange(nx, nx + k), np.arange(nx, nx + k)] = np.where(
+            valid[rest], -_KKT_DELTA, 1.0
+        )
+        rhs = np.concatenate([np.broadcast_to(-problem.g, (mr, nx)), bound[rest]], 1)
+        solution = np.linalg.solve(kkt, rhs[..., None])[..., 0]
+        x[rest], lam[rest] = solution[:, :nx], solution[:, nx:]
+    sign = np.where(code == 1, 1.0, np.where(code == -1, -1.0, 0.0))
+    return x, (lam * sign >= -_DUAL_TOL).all(axis=1)
+
+
+def _subproblem(problem: _Problem, rows: np.ndarray) -> _Problem:
+    """The samples ``rows`` of a problem."""
+    return dataclasses.replace(
+        problem, a=problem.a[rows], lba=problem.lba[rows], uba=problem.uba[rows]
+    )
+
+
+def _solve_all(problem: _Problem, batch: int) -> tuple[np.ndarray, np.ndarray]:
+    """Solve every sample; returns the answers and which failed verification.
+
+    Neighbouring samples of a table differ little, and so do their optimal active sets.
+    qpOASES solves every :data:`_SEED_EVERY`-th sample; each other sample is solved on the
+    active set of the solved sample before it (:func:`_solve_on_active_set`), which is exact
+    wherever the KKT conditions certify it, and the samples they do not certify go to
+    qpOASES as well. Every answer is verified against its QP afterwards.
+    """
+    m = problem.a.shape[0]
+    seeds = np.arange(0, m, _SEED_EVERY)
+    if problem.layout.relaxed or seeds.size == m:
+        answer = _solve_rows(problem, np.arange(m), batch)
+        return answer.x, ~_verify(problem, answer.x)
+    x = np.zeros((m, problem.layout.nx))
+    seeded = _solve_rows(problem, seeds, batch)
+    x[seeds] = seeded.x
+    codes = _active_sets(_subproblem(problem, seeds), seeded)
+    # Each other sample tries the active set of the seed before it, then the one after it
+    # (where the set changed between two seeds).
+    rest = np.setdiff1d(np.arange(m), seeds)
+    for after in (0, 1):
+        seed = np.minimum(rest // _SEED_EVERY + after, seeds.size - 1)
+        x[rest], dual = _solve_on_active_set(problem, rest, codes[seed])
+        rest = rest[~(dual & _verify(problem, x)[rest])]
+        if rest.size == 0:
+            break
+    if rest.size:
+        x[rest] = _solve_rows(problem, rest, batch).x
     return x, ~_verify(problem, x)
 
 
@@ -375,43 +557,42 @@ def solve_statics(
     slack = np.zeros((n, 6))
     t_solver = np.zeros(n)
     unsolved = np.zeros(n, dtype=bool)
-    patterns, inverse = np.unique(loaded, axis=0, return_inverse=True)
-    for p, pattern in enumerate(patterns):
-        rows = np.flatnonzero(inverse.ravel() == p)
-        contacts = tuple(int(k) for k in np.flatnonzero(pattern))
+    codes = loaded.astype(np.int64) @ (1 << np.arange(N_CONTACTS))  # the set as a bit pattern
+    for code in np.unique(codes).tolist():
+        contacts = tuple(k for k in range(N_CONTACTS) if code >> k & 1)
+        every = np.flatnonzero(codes == code)
         if not contacts:  # nothing holds the robot: all of its weight is unbalanced
-            slack[rows, 2] = 1.0
+            slack[every, 2] = 1.0
             continue
         layout = _Layout(contacts, tuple(k for k in contacts if k < 4), relaxed=False)
         idx = list(contacts)
-        problem = _build(
-            layout,
-            arm_all[rows][:, idx],
-            normals[rows][:, idx],
-            jac_scaled[rows],
-            gravity_scaled[rows],
-            friction,
-        )
-        x, failed = _solve_all(problem, batch)
-        if failed.any():
-            # Relaxed balance for the failures, one at a time: measures the residual.
-            relaxed = _Layout(contacts, layout.legs, relaxed=True)
-            sub = rows[failed]
-            rproblem = _build(
-                relaxed,
-                arm_all[sub][:, idx],
-                normals[sub][:, idx],
-                jac_scaled[sub],
-                gravity_scaled[sub],
+
+        def build(layout: _Layout, rows: np.ndarray, idx: list[int] = idx) -> _Problem:
+            return _build(
+                layout,
+                arm_all[rows][:, idx],
+                normals[rows][:, idx],
+                jac_scaled[rows],
+                gravity_scaled[rows],
                 friction,
             )
-            rx, rfailed = _solve_all(rproblem, 1)
-            s0 = relaxed.t + 1
-            slack[sub] = rx[:, s0 : s0 + 6] - rx[:, s0 + 6 :]
-            x[failed] = rx[:, : layout.nx]
-            unsolved[sub[rfailed]] = True
-        phi[rows[:, None], np.array(idx)[None, :]] = x[:, : 3 * layout.n].reshape(-1, layout.n, 3)
-        t_solver[rows] = x[:, layout.t]
+
+        for start in range(0, every.size, _CHUNK):  # chunks that stay in the cache
+            rows = every[start : start + _CHUNK]
+            x, failed = _solve_all(build(layout, rows), batch)
+            if failed.any():
+                # Relaxed balance for the failures, one at a time: measures the residual.
+                relaxed = _Layout(contacts, layout.legs, relaxed=True)
+                sub = rows[failed]
+                rx, rfailed = _solve_all(build(relaxed, sub), 1)
+                s0 = relaxed.t + 1
+                slack[sub] = rx[:, s0 : s0 + 6] - rx[:, s0 + 6 :]
+                x[failed] = rx[:, : layout.nx]
+                unsolved[sub[rfailed]] = True
+            phi[rows[:, None], np.array(idx)[None, :]] = x[:, : 3 * layout.n].reshape(
+                -1, layout.n, 3
+            )
+            t_solver[rows] = x[:, layout.t]
 
     forces = weight * phi
     torques = gravity - np.einsum("nkcj,nkc->nkj", jac, forces[:, :4]).reshape(n, 12)
@@ -420,7 +601,6 @@ def solve_statics(
     fraction_loaded = np.where(loaded_joints, np.abs(torques / tau_max), 0.0).max(axis=1)
 
     # Verification in NumPy of what the solver claims.
-    cone = tangent_directions(normals) - friction * np.cos(np.pi / _FACES) * normals[:, :, None]
     balance = (
         np.concatenate(
             [phi.sum(axis=1) - np.array([0.0, 0.0, 1.0]), np.cross(arm_all, phi).sum(axis=1)],
@@ -430,7 +610,7 @@ def solve_statics(
     )
     checks = {
         "finite answer": np.isfinite(phi).all(axis=(1, 2)) & np.isfinite(t_solver),
-        "friction cone": (np.einsum("nkfc,nkc->nkf", cone, phi) <= _VERIFY_TOL).all(axis=(1, 2)),
+        "friction cone": (cone_values(normals, phi, friction) <= _VERIFY_TOL).all(axis=(1, 2)),
         "torque bound": fraction_loaded <= t_solver + 1e-6,
         "wrench balance": np.abs(balance).max(axis=1) <= 1e-6,
     }
