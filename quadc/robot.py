@@ -433,8 +433,9 @@ class Robot:
                 origin = kin.positions[chain[j]]
                 for body in chain[j:]:
                     mass, com = bodies[body]
-                    moment = np.cross(axis, com - origin)
-                    out[:, 3 * i + j] += mass * self.gravity * moment[:, 2]
+                    arm = com - origin  # only the vertical part of a_j × arm counts
+                    moment = axis[:, 0] * arm[:, 1] - axis[:, 1] * arm[:, 0]
+                    out[:, 3 * i + j] += mass * self.gravity * moment
         return out
 
     def foot_jacobians(self, kin: Kinematics) -> np.ndarray:

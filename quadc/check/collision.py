@@ -35,6 +35,7 @@ from __future__ import annotations
 import coal
 import numpy as np
 
+from quadc.check import kernels
 from quadc.check.context import CheckContext
 from quadc.check.geometry import BoxSet, Placement, RobotGeometry
 from quadc.check.violation import CheckResult, Violation, grouped
@@ -50,9 +51,6 @@ NARROW_BAND = 0.01
 REFINE = 0.1
 #: Clearances are reported up to this [m]: beyond it nothing is near.
 CLEARANCE_CAP = 0.5
-#: Golden-section steps for a segment's distance to a box: 0.618^20 ≈ 7e-5 of its length.
-_GOLDEN_STEPS = 20
-_GOLDEN = (5**0.5 - 1) / 2
 
 
 def _transform(where: Placement, k: int) -> coal.Transform3s:
@@ -61,12 +59,19 @@ def _transform(where: Placement, k: int) -> coal.Transform3s:
     )
 
 
+def _signed_request() -> coal.DistanceRequest:
+    request = coal.DistanceRequest()
+    request.enable_signed_distance = True
+    return request
+
+
+_REQUEST = _signed_request()
+
+
 def _distance(
     geom_a: object, tf_a: coal.Transform3s, geom_b: object, tf_b: coal.Transform3s
 ) -> float:
-    request = coal.DistanceRequest()
-    request.enable_signed_distance = True
-    return float(coal.distance(geom_a, tf_a, geom_b, tf_b, request, coal.DistanceResult()))
+    return float(coal.distance(geom_a, tf_a, geom_b, tf_b, _REQUEST, coal.DistanceResult()))
 
 
 class _Terrain:
@@ -94,37 +99,44 @@ class _Terrain:
         checked[:, self.body] = ~ctx.body_allowed[:, None]
         envelope = ctx.terrain_geometry.envelope
 
-        # Coarse: one sphere per shape.
-        rows, shapes = np.nonzero(checked)
-        if rows.size == 0:
+        # Coarse: one sphere per shape, shape by shape.
+        rows_of = [np.flatnonzero(checked[:, g]) for g in range(len(geom))]
+        counted = [g for g in range(len(geom)) if rows_of[g].size]
+        if not counted:
             return
-        origins = np.empty((rows.size, 3))
-        radii = np.empty(rows.size)
-        for g in np.unique(shapes).tolist():
-            at = shapes == g
-            origins[at] = poses[g].origin[rows[at]]
-            radii[at] = geom.shapes[g].bound_radius
-        coarse = envelope.signed_distance(origins, radii, CLEARANCE_CAP)
-        self.distance[rows, shapes] = coarse
+        coarse = envelope.signed_distance(
+            np.concatenate([poses[g].origin[rows_of[g]] for g in counted]),
+            np.concatenate(
+                [np.full(rows_of[g].size, geom.shapes[g].bound_radius) for g in counted]
+            ),
+            CLEARANCE_CAP,
+        )
+        start = 0
+        for g in counted:
+            self.distance[rows_of[g], g] = coarse[start : start + rows_of[g].size]
+            start += rows_of[g].size
 
         # Fine: each near shape's covering spheres.
-        rows, shapes = np.nonzero(self.distance < REFINE)
-        if rows.size:
-            centres, radii_list, spans = [], [], []
-            for g in np.unique(shapes).tolist():
-                at = np.flatnonzero(shapes == g)
-                c = geom.spheres(g, poses[g].rows(rows[at]))
-                centres.append(c.reshape(-1, 3))
-                radii_list.append(np.full(c.shape[0] * c.shape[1], geom.shapes[g].cover_radius))
-                spans.append((at, c.shape[1]))
+        near_of = [np.flatnonzero(self.distance[:, g] < REFINE) for g in range(len(geom))]
+        refined = [g for g in range(len(geom)) if near_of[g].size]
+        if refined:
+            centres = [geom.spheres(g, poses[g].rows(near_of[g])) for g in refined]
             fine = envelope.signed_distance(
-                np.concatenate(centres), np.concatenate(radii_list), REFINE
+                np.concatenate([c.reshape(-1, 3) for c in centres]),
+                np.concatenate(
+                    [
+                        np.full(c.shape[0] * c.shape[1], geom.shapes[g].cover_radius)
+                        for g, c in zip(refined, centres, strict=True)
+                    ]
+                ),
+                CLEARANCE_CAP,
             )
             start = 0
-            for at, k in spans:
-                part = fine[start : start + at.size * k].reshape(at.size, k).min(axis=1)
-                start += at.size * k
-                r, g = rows[at], shapes[at]
+            for g, c in zip(refined, centres, strict=True):
+                m, k = c.shape[:2]
+                part = fine[start : start + m * k].reshape(m, k).min(axis=1)
+                start += m * k
+                r = near_of[g]
                 self.distance[r, g] = np.maximum(self.distance[r, g], part)
         self._narrow(cutoff)
         self.distance = np.minimum(self.distance, CLEARANCE_CAP)
@@ -196,34 +208,6 @@ def _box_distance(local: np.ndarray, half: np.ndarray) -> np.ndarray:
     q = np.abs(local) - half
     outside = np.sqrt(np.square(np.maximum(q, 0.0)).sum(axis=-1))
     return outside + np.minimum(q.max(axis=-1), 0.0)
-
-
-def _segment_box_distance(a: np.ndarray, b: np.ndarray, half: np.ndarray) -> np.ndarray:
-    """A lower bound, within 0.1 mm, of the distance of segments a–b (m, 3) to a box.
-
-    The signed distance to a convex box is convex along a segment, so a golden-section search
-    finds its minimum; the bound subtracts what the last interval could hide (the distance is
-    1-Lipschitz along the segment's length).
-    """
-    e = b - a
-
-    def f(t: np.ndarray) -> np.ndarray:
-        return _box_distance(a + t[:, None] * e, half)
-
-    lo = np.zeros(a.shape[0])
-    hi = np.ones(a.shape[0])
-    c, d = hi - _GOLDEN * (hi - lo), lo + _GOLDEN * (hi - lo)
-    fc, fd = f(c), f(d)
-    for _ in range(_GOLDEN_STEPS):
-        left = fc < fd  # the minimum lies in [lo, d]
-        hi = np.where(left, d, hi)
-        lo = np.where(left, lo, c)
-        new = np.where(left, hi - _GOLDEN * (hi - lo), lo + _GOLDEN * (hi - lo))
-        f_new = f(new)
-        c, d = np.where(left, new, d), np.where(left, c, new)
-        fc, fd = np.where(left, f_new, fd), np.where(left, fc, f_new)
-    best = np.minimum(fc, fd)
-    return best - (hi - lo) * np.linalg.norm(e, axis=1)
 
 
 def _segment_distance(p1: np.ndarray, q1: np.ndarray, p2: np.ndarray, q2: np.ndarray) -> np.ndarray:
@@ -323,7 +307,7 @@ def _self_distances(ctx: CheckContext, cutoff: float) -> np.ndarray:
             continue
         for p in members.tolist():
             i, j = pairs[p]
-            d = gap(lo[i, rows], hi[i, rows], lo[j, rows], hi[j, rows])
+            d = kernels.aabb_gaps(lo, hi, int(i), int(j), rows)
             out[rows, p] = np.maximum(out[rows, p], d)
             near = rows[out[rows, p] < cutoff]
             if near.size == 0:
@@ -353,7 +337,9 @@ def _self_distances(ctx: CheckContext, cutoff: float) -> np.ndarray:
                 # Tighter still: the capsule round the cylinder, exact at its side.
                 ends = np.stack(_axis(geom, j, poses[j].rows(near)), axis=1)
                 local = (ends - poses[i].origin[near, None]) @ poses[i].rotation[near]
-                capsule = _segment_box_distance(local[:, 0], local[:, 1], box.half)
+                capsule = kernels.segment_box_distances(
+                    np.ascontiguousarray(local[:, 0]), np.ascontiguousarray(local[:, 1]), box.half
+                )
                 out[near, p] = np.maximum(out[near, p], capsule - other.radius)
     rows, cols = np.nonzero(out < cutoff)
     for k, p in zip(rows.tolist(), cols.tolist(), strict=True):

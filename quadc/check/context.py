@@ -238,6 +238,7 @@ class CheckContext:
             self.loaded[rows],
             self.normals[rows],
             self.thresholds.friction,
+            com=self.com[rows],
         )
         if rows.size == self.n:
             return result

@@ -18,10 +18,11 @@ The terrain is :meth:`quadc.terrain.Terrain.boxes` (the ONE terrain truth), seen
   ``solid``, which makes it the broad phase.
 
 Distances are signed (negative inside) and exact for points and spheres against boxes
-(:meth:`BoxSet.signed_distance`); a query sorts its points along x once and visits each box's
-x-window only, so the work grows with the number of nearby (point, box) pairs, not their
-product. Robot links (:class:`RobotGeometry`) are bounded by spheres for the broad phase, and
-measured exactly with coal, which ships with Pinocchio, in the narrow phase.
+(:meth:`BoxSet.signed_distance`); a query measures each sphere against the boxes within its
+reach in x only (compiled loops, :mod:`quadc.check.kernels`), so the work grows with the number
+of nearby (sphere, box) pairs, not their product. Robot links (:class:`RobotGeometry`) are
+bounded by spheres for the broad phase, and measured exactly with coal, which ships with
+Pinocchio, in the narrow phase.
 
 Frames: ``rotation`` matrices map a shape's or box's own axes to the world (columns are its
 axes); coal cylinders and capsules lie along their own z.
@@ -37,6 +38,7 @@ from functools import cached_property
 import coal
 import numpy as np
 
+from quadc.check import kernels
 from quadc.exceptions import RobotModelError
 from quadc.mission import Sand, Stones
 from quadc.robot import Kinematics, Robot
@@ -49,26 +51,23 @@ COVER_SLACK = 0.01
 
 @dataclass(frozen=True, eq=False)
 class Spheres:
-    """Spheres sorted along x once, to be measured against several box sets.
+    """Spheres as the box queries take them, prepared once to be measured against several sets.
 
     Attributes:
-        xyz: centres (3, M), one row per coordinate, sorted by x [m].
+        points: centres (M, 3), C-contiguous [m].
         radii: their radii (M,) [m].
-        order: ``order[i]`` is the index, in the caller's order, of sorted sphere i.
     """
 
-    xyz: np.ndarray
+    points: np.ndarray
     radii: np.ndarray
-    order: np.ndarray
 
     @classmethod
     def of(cls, points: np.ndarray, radii: np.ndarray | float) -> Spheres:
         """Spheres at ``points`` (M, 3) [m] with ``radii`` ((M,) or one for all) [m]."""
-        points = np.asarray(points, dtype=float).reshape(-1, 3)
+        points = np.ascontiguousarray(np.asarray(points, dtype=float).reshape(-1, 3))
         m = points.shape[0]
-        radii = np.broadcast_to(np.asarray(radii, dtype=float), (m,))
-        order = np.argsort(points[:, 0], kind="stable")
-        return cls(np.ascontiguousarray(points[order].T), radii[order], order)
+        radii = np.ascontiguousarray(np.broadcast_to(np.asarray(radii, dtype=float), (m,)))
+        return cls(points, radii)
 
 
 @dataclass(frozen=True, eq=False)
@@ -127,36 +126,21 @@ class BoxSet:
             for c, r, h in zip(self.center, self.rotation, self.half, strict=True)
         ]
 
-    def _box_distance(self, b: int, xyz: np.ndarray) -> np.ndarray:
-        """Signed distance of points (3, M), one row per coordinate, to box b (M,) [m]."""
-        c, h = self.center[b], self.half[b]
-        if self._aligned[b]:
-            q = [np.abs(xyz[i] - c[i]) - h[i] for i in range(3)]
-        else:
-            r = self.rotation[b]
-            d = [xyz[i] - c[i] for i in range(3)]
-            q = [np.abs(d[0] * r[0, j] + d[1] * r[1, j] + d[2] * r[2, j]) - h[j] for j in range(3)]
-        outside = np.sqrt(
-            np.square(np.maximum(q[0], 0.0))
-            + np.square(np.maximum(q[1], 0.0))
-            + np.square(np.maximum(q[2], 0.0))
+    @cached_property
+    def _sorted(self) -> tuple:
+        """The boxes sorted by their smallest x, as the kernels take them."""
+        order = np.argsort(self.x_lo, kind="stable")
+        widest = float((self.x_hi - self.x_lo).max()) if len(self) else 0.0
+        return (
+            np.ascontiguousarray(self.center[order]),
+            np.ascontiguousarray(self.rotation[order]),
+            np.ascontiguousarray(self.half[order]),
+            np.ascontiguousarray(self._aligned[order]),
+            np.ascontiguousarray(self.x_lo[order]),
+            np.ascontiguousarray(self.x_hi[order]),
+            order.astype(np.int64),
+            widest,
         )
-        return outside + np.minimum(np.maximum(np.maximum(q[0], q[1]), q[2]), 0.0)
-
-    @staticmethod
-    def _sorted(
-        points: np.ndarray | Spheres, radii: np.ndarray | float
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        spheres = points if isinstance(points, Spheres) else Spheres.of(points, radii)
-        return spheres.xyz, spheres.radii, spheres.order
-
-    def _windows(self, xs: np.ndarray, reach: float) -> list[tuple[int, int, int]]:
-        """(box, first, stop) of the sorted points ``xs`` within ``reach`` of each box in x."""
-        first = np.searchsorted(xs, self.x_lo - reach, side="left")
-        stop = np.searchsorted(xs, self.x_hi + reach, side="right")
-        return [
-            (b, int(a), int(z)) for b, (a, z) in enumerate(zip(first, stop, strict=True)) if z > a
-        ]
 
     def signed_distance(
         self, points: np.ndarray | Spheres, radii: np.ndarray | float, reach: float
@@ -164,7 +148,7 @@ class BoxSet:
         """Signed distance of spheres to the union of the boxes (M,) [m].
 
         Args:
-            points: sphere centres (M, 3) [m], or :class:`Spheres` sorted once for several
+            points: sphere centres (M, 3) [m], or :class:`Spheres` prepared once for several
                 queries (``radii`` is then theirs and ignored).
             radii: sphere radii, (M,) or one for all [m].
             reach: distances up to this are exact [m]; beyond it the result may be ``inf``.
@@ -173,39 +157,17 @@ class BoxSet:
             The smallest signed distance over the boxes, negative when a sphere overlaps a box
             (by at least that much), ``inf`` when no box is within ``reach``.
         """
-        return self._query(points, radii, reach, nearest=False)[0]
+        return self.nearest(points, radii, reach)[0]
 
     def nearest(
         self, points: np.ndarray | Spheres, radii: np.ndarray | float, reach: float
     ) -> tuple[np.ndarray, np.ndarray]:
         """:meth:`signed_distance`, and the index of the nearest box (M,), -1 when none."""
-        return self._query(points, radii, reach, nearest=True)
-
-    def _query(
-        self,
-        points: np.ndarray | Spheres,
-        radii: np.ndarray | float,
-        reach: float,
-        *,
-        nearest: bool,
-    ) -> tuple[np.ndarray, np.ndarray]:
-        xyz, sorted_radii, order = self._sorted(points, radii)
-        m = order.size
-        best = np.full(m, np.inf)
-        best_box = np.full(m if nearest else 0, -1)
-        if m and len(self):
-            reach_all = reach + float(sorted_radii.max())
-            for b, a, z in self._windows(xyz[0], reach_all):
-                d = self._box_distance(b, xyz[:, a:z]) - sorted_radii[a:z]
-                if nearest:
-                    best_box[a:z] = np.where(d < best[a:z], b, best_box[a:z])
-                np.minimum(best[a:z], d, out=best[a:z])
-        dist = np.empty(m)
-        dist[order] = best
-        index = np.empty_like(best_box)
-        if nearest:
-            index[order] = best_box
-        return dist, index
+        spheres = points if isinstance(points, Spheres) else Spheres.of(points, radii)
+        m = spheres.radii.size
+        if m == 0 or len(self) == 0:
+            return np.full(m, np.inf), np.full(m, -1)
+        return kernels.spheres_to_boxes(spheres.points, spheres.radii, reach, self._sorted)
 
     def near(
         self, points: np.ndarray | Spheres, radii: np.ndarray | float, cutoff: float
@@ -215,18 +177,10 @@ class BoxSet:
         Returns:
             Indices of the spheres (P,) and of the boxes (P,).
         """
-        xyz, sorted_radii, order = self._sorted(points, radii)
-        found_points, found_boxes = [], []
-        if order.size and len(self):
-            for b, a, z in self._windows(xyz[0], cutoff + float(sorted_radii.max())):
-                d = self._box_distance(b, xyz[:, a:z]) - sorted_radii[a:z]
-                hit = np.flatnonzero(d < cutoff)
-                if hit.size:
-                    found_points.append(order[a + hit])
-                    found_boxes.append(np.full(hit.size, b))
-        if not found_points:
+        spheres = points if isinstance(points, Spheres) else Spheres.of(points, radii)
+        if spheres.radii.size == 0 or len(self) == 0:
             return np.zeros(0, dtype=int), np.zeros(0, dtype=int)
-        return np.concatenate(found_points), np.concatenate(found_boxes)
+        return kernels.spheres_near_boxes(spheres.points, spheres.radii, cutoff, self._sorted)
 
 
 def _raised(box: Box, by: float) -> Box:

@@ -47,6 +47,7 @@ from functools import lru_cache
 import casadi as ca
 import numpy as np
 
+from quadc.check import kernels
 from quadc.robot import LEGS, Kinematics, Robot
 
 N_CONTACTS = 8  # 4 feet (LEGS order) then 4 wheels
@@ -185,6 +186,17 @@ def contact_jacobians(robot: Robot, kin: Kinematics, points: np.ndarray) -> np.n
         for j, (link, joint) in enumerate(zip(links, robot.legs[leg].joints, strict=True)):
             out[:, i, :, j] = np.cross(kin.axes[joint], points[:, i] - kin.positions[link])
     return out
+
+
+def _inside_cones(
+    loaded: np.ndarray, normals: np.ndarray, phi: np.ndarray, friction: float
+) -> np.ndarray:
+    """Samples whose loaded contacts' forces lie in their cones (unloaded ones carry none)."""
+    rows, contacts = np.nonzero(loaded)
+    values = cone_values(normals[rows, contacts], phi[rows, contacts], friction)
+    inside = np.ones(loaded.shape[0], dtype=bool)
+    np.logical_and.at(inside, rows, (values <= _VERIFY_TOL).all(axis=1))
+    return inside
 
 
 # --- the QP of one contact set -----------------------------------------------------------
@@ -339,7 +351,9 @@ def _solve_block(problem: _Problem, rows: np.ndarray) -> _Answer | None:
     CasADi through its zero-copy function buffer, in CasADi's column-major layout.
     """
     layout = problem.layout
-    batch = rows.shape[0]
+    given = rows.shape[0]
+    batch = 1 << (given - 1).bit_length()  # a power of two: few mapped solvers to build
+    rows = np.concatenate([rows, np.repeat(rows[-1:], batch - given)])
     conic = _conic(layout, batch)
     inputs = [
         np.tile(problem.h, batch),  # h: diagonal, nx per instance
@@ -363,9 +377,9 @@ def _solve_block(problem: _Problem, rows: np.ndarray) -> _Answer | None:
     if buffer.ret() != 0 and batch > 1:  # type: ignore[attr-defined]
         return None
     return _Answer(
-        x.reshape(batch, layout.nx),
-        lam_a.reshape(batch, layout.na),
-        lam_x.reshape(batch, layout.nx),
+        x.reshape(batch, layout.nx)[:given],
+        lam_a.reshape(batch, layout.na)[:given],
+        lam_x.reshape(batch, layout.nx)[:given],
     )
 
 
@@ -424,63 +438,26 @@ def _solve_on_active_set(problem: _Problem, rows: np.ndarray, codes: np.ndarray)
 
     Holding its active constraints ``C`` as equalities, a sample's optimum solves the KKT
     system ``[H Cᵀ; C -δI] [x; λ] = [-g; b]`` (δ tiny, which keeps it regular when rows are
-    dependent). Where ``x`` satisfies every other constraint and each multiplier has its
-    bound's sign, the KKT conditions hold and, the QP being strictly convex, ``x`` is its
-    unique optimum. All samples are solved in one batch: each system is padded to the largest
-    active set with rows ``λ = 0``; where the active rows are as many as the variables (a
-    vertex) the system splits into ``C x = b`` and ``Cᵀ λ = -(g + H x)``. Returns ``x``
-    (m, nx) and which samples' multipliers have their bounds' signs (m,); primal
-    feasibility is the caller's to verify.
+    dependent); where the active rows are as many as the variables (a vertex, the usual case)
+    it splits into ``C x = b`` and ``Cᵀ λ = -(g + H x)``. Where ``x`` satisfies every other
+    constraint and each multiplier has its bound's sign, the KKT conditions hold and, the QP
+    being strictly convex, ``x`` is its unique optimum. Returns ``x`` (m, nx) and which
+    samples' multipliers have their bounds' signs (m,); primal feasibility is the caller's to
+    verify. The small dense solves run compiled (:func:`quadc.check.kernels.solve_on_active_sets`).
     """
-    layout = problem.layout
-    nx, m = layout.nx, rows.size
-    active = codes != 0
-    k = int(active.sum(axis=1).max())
-    which = np.argsort(~active, axis=1, kind="stable")[:, :k]  # active rows first
-    valid = np.take_along_axis(active, which, axis=1)
-    code = np.take_along_axis(codes, which, axis=1)
-    is_row = which < layout.na
-    row = np.minimum(which, layout.na - 1)
-    variable = np.maximum(which - layout.na, 0)
-    c = np.where(is_row[..., None], problem.a[rows[:, None], row], np.eye(nx)[variable])
-    c *= valid[..., None]
-    at_upper = code != -1
-    bound = np.where(
-        is_row,
-        np.where(at_upper, problem.uba[rows[:, None], row], problem.lba[rows[:, None], row]),
-        np.where(at_upper, problem.ubx[variable], problem.lbx[variable]),
+    return kernels.solve_on_active_sets(
+        problem.a,
+        problem.lba,
+        problem.uba,
+        problem.lbx,
+        problem.ubx,
+        problem.h,
+        problem.g,
+        rows.astype(np.int64),
+        np.ascontiguousarray(codes),
+        _KKT_DELTA,
+        _DUAL_TOL,
     )
-    bound = np.where(valid, bound, 0.0)
-    x = np.empty((m, nx))
-    lam = np.empty((m, k))
-    square = valid.sum(axis=1) == nx
-    if k >= nx and square.any():
-        # As many independent active rows as variables (a vertex, the usual case): C x = b
-        # and Cᵀ λ = -(g + H x), two small solves instead of the whole KKT system.
-        cs, bs = c[square, :nx], bound[square, :nx]
-        try:
-            xs = np.linalg.solve(cs, bs[..., None])[..., 0]
-            ls = np.linalg.solve(cs.transpose(0, 2, 1), -(problem.g + problem.h * xs)[..., None])
-        except np.linalg.LinAlgError:  # a singular set: the whole system below decides
-            square[:] = False
-        else:
-            x[square], lam[square] = xs, 0.0
-            lam[np.flatnonzero(square)[:, None], np.arange(nx)] = ls[..., 0]
-    rest = ~square
-    if rest.any():
-        mr = int(rest.sum())
-        kkt = np.zeros((mr, nx + k, nx + k))
-        kkt[:, np.arange(nx), np.arange(nx)] = problem.h
-        kkt[:, :nx, nx:] = c[rest].transpose(0, 2, 1)
-        kkt[:, nx:, :nx] = c[rest]
-        kkt[:, np.arange(nx, nx + k), np.arange(nx, nx + k)] = np.where(
-            valid[rest], -_KKT_DELTA, 1.0
-        )
-        rhs = np.concatenate([np.broadcast_to(-problem.g, (mr, nx)), bound[rest]], 1)
-        solution = np.linalg.solve(kkt, rhs[..., None])[..., 0]
-        x[rest], lam[rest] = solution[:, :nx], solution[:, nx:]
-    sign = np.where(code == 1, 1.0, np.where(code == -1, -1.0, 0.0))
-    return x, (lam * sign >= -_DUAL_TOL).all(axis=1)
 
 
 def _subproblem(problem: _Problem, rows: np.ndarray) -> _Problem:
@@ -530,6 +507,7 @@ def solve_statics(
     friction: float,
     *,
     batch: int = _BATCH,
+    com: np.ndarray | None = None,
 ) -> StaticsResult:
     """Solve the static balance QP for N samples.
 
@@ -540,12 +518,13 @@ def solve_statics(
         normals: unit surface normals at each contact (N, 8, 3).
         friction: Coulomb coefficient μ [-].
         batch: samples per solver call.
+        com: the robot's centre of mass (N, 3), when the caller has it [m].
     """
     loaded = np.asarray(loaded, dtype=bool)
     n = loaded.shape[0]
     weight = robot.mass * robot.gravity
     tau_max = robot.effort_limit
-    com = robot.com(kin)
+    com = robot.com(kin) if com is None else com
     points = contact_points(robot, kin, normals)
     jac = contact_jacobians(robot, kin, points)  # (N, 4, 3 xyz, 3 joints)
     gravity = robot.gravity_torques(kin)
@@ -610,7 +589,7 @@ def solve_statics(
     )
     checks = {
         "finite answer": np.isfinite(phi).all(axis=(1, 2)) & np.isfinite(t_solver),
-        "friction cone": (cone_values(normals, phi, friction) <= _VERIFY_TOL).all(axis=(1, 2)),
+        "friction cone": _inside_cones(loaded, normals, phi, friction),
         "torque bound": fraction_loaded <= t_solver + 1e-6,
         "wrench balance": np.abs(balance).max(axis=1) <= 1e-6,
     }

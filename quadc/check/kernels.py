@@ -1,0 +1,339 @@
+"""Compiled loops of the checks' geometry: spheres against sets of boxes.
+
+NumPy measures every (sphere, box) pair as a row of temporary arrays; these loops measure one
+sphere against the few boxes near it in x and keep only the answer, two orders of magnitude
+less memory traffic. They are compiled by Numba on first use and cached beside this file
+(``cache=True``), so a process pays the compilation once per installation, not per call.
+
+Boxes come sorted by their smallest x (``x_lo``); a sphere at x with reach R can only meet
+boxes whose ``x_lo`` lies in ``[x - R - widest, x + R]``, found by bisection and a short scan.
+Ties between boxes at the same distance go to the lower index in the caller's order, as a
+scan in that order would.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True)
+def _box_signed_distance(
+    px: float,
+    py: float,
+    pz: float,
+    center: np.ndarray,
+    rotation: np.ndarray,
+    half: np.ndarray,
+    aligned: bool,
+) -> float:
+    """Signed distance of a point to one box (its centre (3,), axes (3, 3), half sides (3,))."""
+    dx, dy, dz = px - center[0], py - center[1], pz - center[2]
+    if aligned:
+        q0, q1, q2 = abs(dx) - half[0], abs(dy) - half[1], abs(dz) - half[2]
+    else:
+        q0 = abs(dx * rotation[0, 0] + dy * rotation[1, 0] + dz * rotation[2, 0]) - half[0]
+        q1 = abs(dx * rotation[0, 1] + dy * rotation[1, 1] + dz * rotation[2, 1]) - half[1]
+        q2 = abs(dx * rotation[0, 2] + dy * rotation[1, 2] + dz * rotation[2, 2]) - half[2]
+    o0, o1, o2 = max(q0, 0.0), max(q1, 0.0), max(q2, 0.0)
+    return np.sqrt(o0 * o0 + o1 * o1 + o2 * o2) + min(max(q0, max(q1, q2)), 0.0)
+
+
+@njit(cache=True)
+def _window(
+    px: float, span: float, x_lo: np.ndarray, x_hi: np.ndarray, widest: float, out: np.ndarray
+) -> int:
+    """The boxes (sorted by ``x_lo``) within ``span`` of x = ``px``: fills ``out``, the count."""
+    count = 0
+    b = np.searchsorted(x_lo, px + span, side="right") - 1
+    while b >= 0 and x_lo[b] >= px - span - widest:
+        if x_hi[b] >= px - span:
+            out[count] = b
+            count += 1
+        b -= 1
+    return count
+
+
+@njit(cache=True)
+def spheres_to_boxes(
+    points: np.ndarray, radii: np.ndarray, reach: float, boxes: tuple
+) -> tuple[np.ndarray, np.ndarray]:
+    """Smallest signed distance of each sphere to the boxes, and that box's index.
+
+    Args:
+        points: sphere centres (M, 3) [m]; radii: (M,) [m].
+        reach: boxes farther than this in x are not measured; a sphere with none nearer
+            gets ``inf`` and index -1 [m].
+        boxes: (center, rotation, half, aligned, x_lo, x_hi) of the boxes sorted by ``x_lo``,
+            each sorted box's index in the caller's order (B,), and the largest
+            ``x_hi - x_lo`` [m] (:attr:`quadc.check.geometry.BoxSet._sorted`).
+    """
+    center, rotation, half, aligned, x_lo, x_hi, index, widest = boxes
+    m = points.shape[0]
+    best = np.full(m, np.inf)
+    best_box = np.full(m, -1, dtype=np.int64)
+    window = np.empty(x_lo.size, dtype=np.int64)
+    for i in range(m):
+        px, py, pz, r = points[i, 0], points[i, 1], points[i, 2], radii[i]
+        for w in range(_window(px, reach + r, x_lo, x_hi, widest, window)):
+            b = window[w]
+            d = _box_signed_distance(px, py, pz, center[b], rotation[b], half[b], aligned[b]) - r
+            if d < best[i] or (d == best[i] and index[b] < best_box[i]):
+                best[i] = d
+                best_box[i] = index[b]
+    return best, best_box
+
+
+@njit(cache=True)
+def spheres_near_boxes(
+    points: np.ndarray, radii: np.ndarray, cutoff: float, boxes: tuple
+) -> tuple[np.ndarray, np.ndarray]:
+    """Every (sphere, box) pair whose signed distance is below ``cutoff``: their indices."""
+    center, rotation, half, aligned, x_lo, x_hi, index, widest = boxes
+    count = 0
+    spheres = np.empty(16, dtype=np.int64)
+    boxes = np.empty(16, dtype=np.int64)
+    window = np.empty(x_lo.size, dtype=np.int64)
+    for i in range(points.shape[0]):
+        px, py, pz, r = points[i, 0], points[i, 1], points[i, 2], radii[i]
+        for w in range(_window(px, cutoff + r, x_lo, x_hi, widest, window)):
+            b = window[w]
+            d = _box_signed_distance(px, py, pz, center[b], rotation[b], half[b], aligned[b])
+            if d - r < cutoff:
+                if count == spheres.size:
+                    spheres = np.concatenate((spheres, np.empty_like(spheres)))
+                    boxes = np.concatenate((boxes, np.empty_like(boxes)))
+                spheres[count] = i
+                boxes[count] = index[b]
+                count += 1
+    return spheres[:count], boxes[:count]
+
+
+@njit(cache=True)
+def aabb_gaps(lo: np.ndarray, hi: np.ndarray, i: int, j: int, rows: np.ndarray) -> np.ndarray:
+    """Distance between the axis-aligned boxes of shapes i and j (lo, hi: (G, N, 3)) at rows."""
+    out = np.empty(rows.size)
+    for k in range(rows.size):
+        r = rows[k]
+        total = 0.0
+        for c in range(3):
+            apart = max(lo[j, r, c] - hi[i, r, c], lo[i, r, c] - hi[j, r, c])
+            if apart > 0.0:
+                total += apart * apart
+        out[k] = np.sqrt(total)
+    return out
+
+
+@njit(cache=True)
+def _point_box(p: np.ndarray, half: np.ndarray) -> float:
+    q0, q1, q2 = abs(p[0]) - half[0], abs(p[1]) - half[1], abs(p[2]) - half[2]
+    o0, o1, o2 = max(q0, 0.0), max(q1, 0.0), max(q2, 0.0)
+    return np.sqrt(o0 * o0 + o1 * o1 + o2 * o2) + min(max(q0, max(q1, q2)), 0.0)
+
+
+@njit(cache=True)
+def _segments(
+    p1x: float,
+    p1y: float,
+    p1z: float,
+    d1x: float,
+    d1y: float,
+    d1z: float,
+    p2x: float,
+    p2y: float,
+    p2z: float,
+    d2x: float,
+    d2y: float,
+    d2z: float,
+) -> float:
+    """Distance between segments p1 + s d1 and p2 + t d2, s, t in [0, 1] (Ericson,
+    Real-Time Collision Detection §5.1.9)."""
+    rx, ry, rz = p1x - p2x, p1y - p2y, p1z - p2z
+    a = d1x * d1x + d1y * d1y + d1z * d1z
+    e = d2x * d2x + d2y * d2y + d2z * d2z
+    f = d2x * rx + d2y * ry + d2z * rz
+    tiny = 1e-18
+    if a <= tiny and e <= tiny:
+        s = t = 0.0
+    elif a <= tiny:
+        s = 0.0
+        t = min(max(f / e, 0.0), 1.0)
+    else:
+        c = d1x * rx + d1y * ry + d1z * rz
+        if e <= tiny:
+            t = 0.0
+            s = min(max(-c / a, 0.0), 1.0)
+        else:
+            b = d1x * d2x + d1y * d2y + d1z * d2z
+            denom = a * e - b * b
+            s = min(max((b * f - c * e) / denom, 0.0), 1.0) if denom > tiny else 0.0
+            t = (b * s + f) / e
+            if t < 0.0:
+                t = 0.0
+                s = min(max(-c / a, 0.0), 1.0)
+            elif t > 1.0:
+                t = 1.0
+                s = min(max((b - c) / a, 0.0), 1.0)
+    gx = rx + s * d1x - t * d2x
+    gy = ry + s * d1y - t * d2y
+    gz = rz + s * d1z - t * d2z
+    return np.sqrt(gx * gx + gy * gy + gz * gz)
+
+
+@njit(cache=True)
+def segment_box_distances(a: np.ndarray, b: np.ndarray, half: np.ndarray) -> np.ndarray:
+    """Distance of segments a–b (M, 3), in a box's frame, to the box of half sides ``half``.
+
+    Exact where the segment misses the box: the nearest points are then an end of the segment
+    and the box, or the segment and one of the box's 12 edges (a segment nearest to a face's
+    interior lies parallel to it, and so does one of its ends). A segment that meets the box
+    gets ``-inf``, a lower bound.
+    """
+    m = a.shape[0]
+    out = np.empty(m)
+    p = np.empty(3)
+    q = np.empty(3)
+    for k in range(m):
+        # Slab test: does the segment enter the box?
+        t_lo, t_hi = 0.0, 1.0
+        for c in range(3):
+            e = b[k, c] - a[k, c]
+            if e == 0.0:
+                if abs(a[k, c]) > half[c]:
+                    t_lo, t_hi = 1.0, 0.0
+            else:
+                t1, t2 = (-half[c] - a[k, c]) / e, (half[c] - a[k, c]) / e
+                t_lo, t_hi = max(t_lo, min(t1, t2)), min(t_hi, max(t1, t2))
+        if t_lo <= t_hi:
+            out[k] = -np.inf
+            continue
+        best = min(_point_box(a[k], half), _point_box(b[k], half))
+        ax, ay, az = a[k, 0], a[k, 1], a[k, 2]
+        dx, dy, dz = b[k, 0] - ax, b[k, 1] - ay, b[k, 2] - az
+        for axis in range(3):
+            u, v = (axis + 1) % 3, (axis + 2) % 3
+            for su in (-1.0, 1.0):
+                for sv in (-1.0, 1.0):
+                    p[u] = su * half[u]
+                    p[v] = sv * half[v]
+                    p[axis] = -half[axis]
+                    q[:] = 0.0
+                    q[axis] = 2.0 * half[axis]
+                    d = _segments(ax, ay, az, dx, dy, dz, p[0], p[1], p[2], q[0], q[1], q[2])
+                    best = min(best, d)
+        out[k] = best
+    return out
+
+
+@njit(cache=True)
+def _lu_solve(matrix: np.ndarray, rhs: np.ndarray) -> bool:
+    """Solve ``matrix x = rhs`` in place (Gaussian elimination, partial pivoting).
+
+    ``rhs`` becomes ``x``; returns False for a singular matrix (a zero pivot).
+    """
+    n = matrix.shape[0]
+    for col in range(n):
+        pivot = col
+        for r in range(col + 1, n):
+            if abs(matrix[r, col]) > abs(matrix[pivot, col]):
+                pivot = r
+        if matrix[pivot, col] == 0.0:
+            return False
+        if pivot != col:
+            for c in range(n):
+                matrix[col, c], matrix[pivot, c] = matrix[pivot, c], matrix[col, c]
+            rhs[col], rhs[pivot] = rhs[pivot], rhs[col]
+        for r in range(col + 1, n):
+            factor = matrix[r, col] / matrix[col, col]
+            if factor != 0.0:
+                for c in range(col, n):
+                    matrix[r, c] -= factor * matrix[col, c]
+                rhs[r] -= factor * rhs[col]
+    for r in range(n - 1, -1, -1):
+        total = rhs[r]
+        for c in range(r + 1, n):
+            total -= matrix[r, c] * rhs[c]
+        rhs[r] = total / matrix[r, r]
+    return True
+
+
+@njit(cache=True)
+def solve_on_active_sets(
+    a: np.ndarray,
+    lba: np.ndarray,
+    uba: np.ndarray,
+    lbx: np.ndarray,
+    ubx: np.ndarray,
+    h: np.ndarray,
+    g: np.ndarray,
+    rows: np.ndarray,
+    codes: np.ndarray,
+    delta: float,
+    dual_tol: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Equality-constrained QPs on given active sets, with their multipliers' signs checked.
+
+    For sample ``rows[i]`` of ``min ½xᵀdiag(h)x + gᵀx`` s.t. ``lba <= a x <= uba``,
+    ``lbx <= x <= ubx``, the constraints with ``codes[i] != 0`` (rows of ``a``, then the
+    variables' bounds; 2 an equality, 1 the upper bound, -1 the lower) are held as equalities:
+    ``[H Cᵀ; C -δI] [x; λ] = [-g; b]``, or, with as many active rows as variables, ``C x = b``
+    and ``Cᵀ λ = -(g + H x)``. Returns x (m, nx) and whether every multiplier has its bound's
+    sign (m,) — False also for a singular system.
+    """
+    m, na, nx = rows.size, a.shape[1], a.shape[2]
+    x_out = np.zeros((m, nx))
+    ok = np.zeros(m, dtype=np.bool_)
+    active = np.empty(na + nx, dtype=np.int64)
+    for i in range(m):
+        s = rows[i]
+        k = 0
+        for r in range(na + nx):
+            if codes[i, r] != 0:
+                active[k] = r
+                k += 1
+        c = np.zeros((k, nx))
+        b = np.empty(k)
+        for q in range(k):
+            r = active[q]
+            upper = codes[i, r] != -1
+            if r < na:
+                for j in range(nx):
+                    c[q, j] = a[s, r, j]
+                b[q] = uba[s, r] if upper else lba[s, r]
+            else:
+                c[q, r - na] = 1.0
+                b[q] = ubx[r - na] if upper else lbx[r - na]
+        lam = np.empty(k)
+        if k == nx:
+            x = b.copy()
+            solved = _lu_solve(c.copy(), x)
+            if solved:
+                for j in range(nx):
+                    lam[j] = -(g[j] + h[j] * x[j])
+                solved = _lu_solve(c.T.copy(), lam)
+        else:
+            n = nx + k
+            kkt = np.zeros((n, n))
+            rhs = np.empty(n)
+            for j in range(nx):
+                kkt[j, j] = h[j]
+                rhs[j] = -g[j]
+            for q in range(k):
+                for j in range(nx):
+                    kkt[j, nx + q] = c[q, j]
+                    kkt[nx + q, j] = c[q, j]
+                kkt[nx + q, nx + q] = -delta
+                rhs[nx + q] = b[q]
+            solved = _lu_solve(kkt, rhs)
+            x = rhs[:nx].copy()
+            lam = rhs[nx:].copy()
+        if not solved:
+            continue
+        good = True
+        for q in range(k):
+            code = codes[i, active[q]]
+            if (code == 1 and lam[q] < -dual_tol) or (code == -1 and lam[q] > dual_tol):
+                good = False
+        x_out[i] = x
+        ok[i] = good
+    return x_out, ok
