@@ -46,6 +46,31 @@ def default_urdf() -> Path:
     return _REPO_URDF
 
 
+def _apply(rotation: np.ndarray, vector: np.ndarray) -> np.ndarray:
+    """``rotation @ vector`` for a stack of rotations (N, 3, 3) and one vector (3,): (N, 3)."""
+    return np.einsum("nij,j->ni", rotation, vector)
+
+
+def _turned(parent: np.ndarray, axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
+    """``parent @ R(axis, angle)`` (N, 3, 3): frames turned about their own unit ``axis``.
+
+    About a coordinate axis (every joint of THU-QUAD II) two columns of ``parent`` mix by the
+    angle's cosine and sine, which is much faster than a stack of 3×3 products and the same.
+    """
+    unit = np.flatnonzero(np.abs(axis) == 1.0)
+    if not (unit.size == 1 and np.count_nonzero(axis) == 1):
+        return parent @ _axis_rotation(axis, angle)
+    k = int(unit[0])
+    c = np.cos(angle)[:, None]
+    s = float(axis[k]) * np.sin(angle)[:, None]
+    i, j = [(1, 2), (2, 0), (0, 1)][k]
+    out = np.empty(parent.shape[:1] + (3, 3))
+    out[:, :, k] = parent[:, :, k]
+    out[:, :, i] = c * parent[:, :, i] + s * parent[:, :, j]
+    out[:, :, j] = c * parent[:, :, j] - s * parent[:, :, i]
+    return out
+
+
 def _axis_rotation(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
     """Rotation matrices (N, 3, 3) about a unit ``axis`` by ``angle`` (N,), Rodrigues.
 
@@ -373,21 +398,21 @@ class Robot:
         axes = {}
         for i, leg in enumerate(LEGS):
             geo = self.legs[leg]
-            wheel = base + rot_base @ self.wheel_in_base[i]
+            wheel = base + _apply(rot_base, self.wheel_in_base[i])
             positions[f"{leg}_WHEEL"] = wheel
             rotations[f"{leg}_WHEEL"] = rot_base
             parent_p, parent_r = base, rot_base
             offsets = (geo.hip_in_base, geo.hfe_in_hip, geo.kfe_in_thigh)
             for j, (kind, offset) in enumerate(zip(LINK_KINDS[:3], offsets, strict=True)):
                 name = geo.joints[j]
-                p = parent_p + parent_r @ offset
+                p = parent_p + _apply(parent_r, offset)
                 axis_local = self._axes[name]
-                r = parent_r @ _axis_rotation(axis_local, joints[:, 3 * i + j])
-                axes[name] = parent_r @ axis_local
+                r = _turned(parent_r, axis_local, joints[:, 3 * i + j])
+                axes[name] = _apply(parent_r, axis_local)
                 positions[f"{leg}_{kind}"] = p
                 rotations[f"{leg}_{kind}"] = r
                 parent_p, parent_r = p, r
-            positions[f"{leg}_FOOT"] = parent_p + parent_r @ geo.foot_in_shank
+            positions[f"{leg}_FOOT"] = parent_p + _apply(parent_r, geo.foot_in_shank)
             rotations[f"{leg}_FOOT"] = parent_r
         return Kinematics(positions, rotations, axes)
 
@@ -399,7 +424,7 @@ class Robot:
         for i, leg in enumerate(LEGS):
             r = rot_base
             for j, name in enumerate(self.legs[leg].joints):
-                r = r @ _axis_rotation(self._axes[name], joints[:, 3 * i + j])
+                r = _turned(r, self._axes[name], joints[:, 3 * i + j])
             out[:, i] = r
         return out
 
@@ -407,13 +432,15 @@ class Robot:
         """Centre of mass (N, 3) of the whole robot [m]."""
         total = np.zeros_like(kin.positions["base"])
         for name, mass in self._body_mass.items():
-            total += mass * (kin.positions[name] + kin.rotations[name] @ self._body_com[name])
+            total += mass * (
+                kin.positions[name] + _apply(kin.rotations[name], self._body_com[name])
+            )
         return total / self.mass
 
     def body_coms(self, kin: Kinematics) -> dict[str, tuple[float, np.ndarray]]:
         """Mass [kg] and world centre of mass (N, 3) of each moving body."""
         return {
-            name: (mass, kin.positions[name] + kin.rotations[name] @ self._body_com[name])
+            name: (mass, kin.positions[name] + _apply(kin.rotations[name], self._body_com[name]))
             for name, mass in self._body_mass.items()
         }
 

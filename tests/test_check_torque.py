@@ -149,7 +149,7 @@ def test_the_active_set_shortcut_gives_qpoases_optimum_on_a_whole_mission(monkey
     monkeypatch.setattr(module, "_solve_rows", counted)
     fast = solve_statics(*args)
     assert sum(by_qpoases) < 0.2 * ctx.n  # the shortcut carries most samples
-    monkeypatch.setattr(module, "_SEED_EVERY", 1)  # qpOASES alone, every sample
+    monkeypatch.setattr(module, "_SEED_STRIDES", ())  # qpOASES alone, every sample
     exact = solve_statics(*args)
     assert fast.solved.all() and exact.solved.all()
     assert ctx.loaded[:, 4:].any() and (ctx.loaded[:, :4].sum(axis=1) == 3).any()

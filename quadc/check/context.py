@@ -215,8 +215,9 @@ class CheckContext:
     def statics(self) -> StaticsResult:
         """The statics QP's answer for every sample (DESIGN §6), see :func:`solve_statics`.
 
-        A sample identical to the one before it (a hold) has the same answer, so the QP is
-        solved once per run of identical samples.
+        A sample identical to the one before it (a hold) has the same answer, so where holds
+        make up a tenth of the table or more the QP is solved once per run of identical
+        samples (below that, picking the samples out costs more than it saves).
         """
         traj = self.trajectory
         key = np.concatenate(
@@ -231,7 +232,7 @@ class CheckContext:
         )
         new = np.ones(self.n, dtype=bool)
         new[1:] = np.any(key[1:] != key[:-1], axis=1)
-        rows = np.flatnonzero(new)
+        rows = np.flatnonzero(new) if new.sum() <= 0.9 * self.n else np.arange(self.n)
         result = solve_statics(
             self.robot,
             _subset(self.kin, rows) if rows.size < self.n else self.kin,

@@ -443,8 +443,12 @@ class RobotGeometry:
         for s in self.shapes:
             r_link, p_link = kin.rotations[s.link], kin.positions[s.link]
             same = bool(np.array_equal(s.rotation, np.eye(3)))
-            rotation = r_link if same else r_link @ s.rotation
-            origin = p_link if not s.translation.any() else p_link + r_link @ s.translation
+            rotation = r_link if same else np.einsum("nij,jk->nik", r_link, s.rotation)
+            origin = (
+                p_link
+                if not s.translation.any()
+                else p_link + np.einsum("nij,j->ni", r_link, s.translation)
+            )
             out.append(Placement(rotation, origin))
         return out
 

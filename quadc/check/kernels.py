@@ -258,6 +258,73 @@ def _lu_solve(matrix: np.ndarray, rhs: np.ndarray) -> bool:
 
 
 @njit(cache=True)
+def _equality_qp(
+    a: np.ndarray,
+    lba: np.ndarray,
+    uba: np.ndarray,
+    lbx: np.ndarray,
+    ubx: np.ndarray,
+    h: np.ndarray,
+    g: np.ndarray,
+    s: int,
+    code: np.ndarray,
+    delta: float,
+    x: np.ndarray,
+    lam: np.ndarray,
+) -> bool:
+    """Sample ``s``'s QP with the constraints ``code != 0`` held as equalities.
+
+    Fills ``x`` (nx,) and ``lam`` (one multiplier per constraint, 0 for inactive ones);
+    returns False for a singular system.
+    """
+    na, nx = a.shape[1], a.shape[2]
+    active = np.flatnonzero(code)
+    k = active.size
+    c = np.zeros((k, nx))
+    b = np.empty(k)
+    for q in range(k):
+        r = active[q]
+        upper = code[r] != -1
+        if r < na:
+            for j in range(nx):
+                c[q, j] = a[s, r, j]
+            b[q] = uba[s, r] if upper else lba[s, r]
+        else:
+            c[q, r - na] = 1.0
+            b[q] = ubx[r - na] if upper else lbx[r - na]
+    multipliers = np.empty(k)
+    if k == nx:  # a vertex: C x = b, then Cᵀ λ = -(g + H x)
+        x[:] = b
+        if not _lu_solve(c.copy(), x):
+            return False
+        for j in range(nx):
+            multipliers[j] = -(g[j] + h[j] * x[j])
+        if not _lu_solve(c.T.copy(), multipliers):
+            return False
+    else:  # [H Cᵀ; C -δI] [x; λ] = [-g; b]
+        n = nx + k
+        kkt = np.zeros((n, n))
+        rhs = np.empty(n)
+        for j in range(nx):
+            kkt[j, j] = h[j]
+            rhs[j] = -g[j]
+        for q in range(k):
+            for j in range(nx):
+                kkt[j, nx + q] = c[q, j]
+                kkt[nx + q, j] = c[q, j]
+            kkt[nx + q, nx + q] = -delta
+            rhs[nx + q] = b[q]
+        if not _lu_solve(kkt, rhs):
+            return False
+        x[:] = rhs[:nx]
+        multipliers[:] = rhs[nx:]
+    lam[:] = 0.0
+    for q in range(k):
+        lam[active[q]] = multipliers[q]
+    return True
+
+
+@njit(cache=True)
 def solve_on_active_sets(
     a: np.ndarray,
     lba: np.ndarray,
@@ -269,71 +336,44 @@ def solve_on_active_sets(
     rows: np.ndarray,
     codes: np.ndarray,
     delta: float,
+    primal_tol: float,
     dual_tol: float,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Equality-constrained QPs on given active sets, with their multipliers' signs checked.
+    """Convex QPs solved on guessed active sets, each answer certified by its KKT conditions.
 
-    For sample ``rows[i]`` of ``min ½xᵀdiag(h)x + gᵀx`` s.t. ``lba <= a x <= uba``,
-    ``lbx <= x <= ubx``, the constraints with ``codes[i] != 0`` (rows of ``a``, then the
-    variables' bounds; 2 an equality, 1 the upper bound, -1 the lower) are held as equalities:
-    ``[H Cᵀ; C -δI] [x; λ] = [-g; b]``, or, with as many active rows as variables, ``C x = b``
-    and ``Cᵀ λ = -(g + H x)``. Returns x (m, nx) and whether every multiplier has its bound's
-    sign (m,) — False also for a singular system.
+    Sample ``rows[i]`` is ``min ½xᵀdiag(h)x + gᵀx`` s.t. ``lba <= a x <= uba`` and
+    ``lbx <= x <= ubx``. ``codes[i]`` guesses its active constraints (rows of ``a``, then the
+    variables' bounds; 2 an equality, 1 an upper bound, -1 a lower, 0 inactive), held as
+    equalities (:func:`_equality_qp`). The answer is certified when every constraint holds
+    within ``primal_tol`` and every multiplier has its bound's sign within ``dual_tol``: the
+    KKT conditions then hold and, the QP being strictly convex, it is the unique optimum.
+    Returns x (m, nx) and which samples are certified (m,).
     """
     m, na, nx = rows.size, a.shape[1], a.shape[2]
     x_out = np.zeros((m, nx))
-    ok = np.zeros(m, dtype=np.bool_)
-    active = np.empty(na + nx, dtype=np.int64)
+    certified = np.zeros(m, dtype=np.bool_)
+    x = np.empty(nx)
+    lam = np.empty(na + nx)
     for i in range(m):
         s = rows[i]
-        k = 0
-        for r in range(na + nx):
-            if codes[i, r] != 0:
-                active[k] = r
-                k += 1
-        c = np.zeros((k, nx))
-        b = np.empty(k)
-        for q in range(k):
-            r = active[q]
-            upper = codes[i, r] != -1
-            if r < na:
-                for j in range(nx):
-                    c[q, j] = a[s, r, j]
-                b[q] = uba[s, r] if upper else lba[s, r]
-            else:
-                c[q, r - na] = 1.0
-                b[q] = ubx[r - na] if upper else lbx[r - na]
-        lam = np.empty(k)
-        if k == nx:
-            x = b.copy()
-            solved = _lu_solve(c.copy(), x)
-            if solved:
-                for j in range(nx):
-                    lam[j] = -(g[j] + h[j] * x[j])
-                solved = _lu_solve(c.T.copy(), lam)
-        else:
-            n = nx + k
-            kkt = np.zeros((n, n))
-            rhs = np.empty(n)
-            for j in range(nx):
-                kkt[j, j] = h[j]
-                rhs[j] = -g[j]
-            for q in range(k):
-                for j in range(nx):
-                    kkt[j, nx + q] = c[q, j]
-                    kkt[nx + q, j] = c[q, j]
-                kkt[nx + q, nx + q] = -delta
-                rhs[nx + q] = b[q]
-            solved = _lu_solve(kkt, rhs)
-            x = rhs[:nx].copy()
-            lam = rhs[nx:].copy()
-        if not solved:
+        code = codes[i]
+        if not _equality_qp(a, lba, uba, lbx, ubx, h, g, s, code, delta, x, lam):
             continue
         good = True
-        for q in range(k):
-            code = codes[i, active[q]]
-            if (code == 1 and lam[q] < -dual_tol) or (code == -1 and lam[q] > dual_tol):
+        for r in range(na + nx):
+            if r < na:
+                value = 0.0
+                for j in range(nx):
+                    value += a[s, r, j] * x[j]
+                lo, hi = lba[s, r], uba[s, r]
+            else:
+                value, lo, hi = x[r - na], lbx[r - na], ubx[r - na]
+            wrong_sign = (code[r] == 1 and lam[r] < -dual_tol) or (
+                code[r] == -1 and lam[r] > dual_tol
+            )
+            if wrong_sign or value > hi + primal_tol or value < lo - primal_tol:
                 good = False
+                break
         x_out[i] = x
-        ok[i] = good
-    return x_out, ok
+        certified[i] = good
+    return x_out, certified

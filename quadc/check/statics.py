@@ -20,10 +20,10 @@ torque, a constant taken outside the QP. The tiny ``ε`` makes the optimum uniqu
 Build once, solve many: samples are grouped by their set of loaded contacts; for each set one
 qpOASES ``casadi.conic`` with exactly those variables is built, cached, and mapped over batches.
 Neighbouring samples share their optimal active set, mostly: qpOASES solves one sample in
-16, the others are solved on the active set of a solved neighbour by one small linear solve
+64, the others are solved on the active set of a solved neighbour by one small linear solve
 each and accepted only where their KKT conditions certify the optimum (``_solve_all``); the
-rest go to qpOASES too. Every answer is verified in NumPy (balance, cones, recomputed torques
-against ``t``).
+rest are seeded again more densely, and what remains goes to qpOASES too. Every answer is
+verified in NumPy (balance, cones, recomputed torques against ``t``).
 
 When no balancing forces exist (the centre of mass outside the support, or a slope steeper
 than friction allows) the QP is infeasible. Such samples — and any whose answer fails
@@ -59,10 +59,10 @@ _PENALTY = 1e3  # exact-penalty weight of the balance slack (far above any multi
 _BATCH = 128
 _VERIFY_TOL = 1e-7
 _BALANCE_TOL = 1e-6  # unbalanced fraction of the weight still counted as balanced
-_SEED_EVERY = 16  # qpOASES solves every 16th sample; the others start from its active set
+_SEED_STRIDES = (64, 8)  # qpOASES seeds: every 64th sample, then every 8th of those left
 _ACTIVE_TOL = 1e-10  # a multiplier beyond this marks its constraint active
 _DUAL_TOL = 1e-9  # a multiplier of the wrong sign within this is taken as zero
-_CHUNK = 2048  # samples assembled and solved together (a multiple of _SEED_EVERY)
+_CHUNK = 2048  # samples assembled and solved together
 _KKT_DELTA = 1e-14  # the regularisation δ of the KKT system's multiplier block
 
 
@@ -432,20 +432,19 @@ def _active_sets(problem: _Problem, answer: _Answer) -> np.ndarray:
     return np.where(equal, 2, codes).astype(np.int8)
 
 
-def _solve_on_active_set(problem: _Problem, rows: np.ndarray, codes: np.ndarray) -> tuple:
-    """The QPs of ``rows`` solved as if ``codes`` (m, na + nx; see :func:`_active_sets`) were
-    their active sets.
+def _solve_on_active_set(problem: _Problem, rows: np.ndarray, codes: np.ndarray) -> np.ndarray:
+    """The QPs of ``rows`` solved from guessed active sets ``codes`` (m, na + nx; see
+    :func:`_active_sets`): the answers (m, nx), NaN where they are not certified optimal.
 
     Holding its active constraints ``C`` as equalities, a sample's optimum solves the KKT
     system ``[H Cᵀ; C -δI] [x; λ] = [-g; b]`` (δ tiny, which keeps it regular when rows are
     dependent); where the active rows are as many as the variables (a vertex, the usual case)
     it splits into ``C x = b`` and ``Cᵀ λ = -(g + H x)``. Where ``x`` satisfies every other
     constraint and each multiplier has its bound's sign, the KKT conditions hold and, the QP
-    being strictly convex, ``x`` is its unique optimum. Returns ``x`` (m, nx) and which
-    samples' multipliers have their bounds' signs (m,); primal feasibility is the caller's to
-    verify. The small dense solves run compiled (:func:`quadc.check.kernels.solve_on_active_sets`).
+    being strictly convex, ``x`` is its unique optimum. The small dense solves run compiled
+    (:func:`quadc.check.kernels.solve_on_active_sets`).
     """
-    return kernels.solve_on_active_sets(
+    x, certified = kernels.solve_on_active_sets(
         problem.a,
         problem.lba,
         problem.uba,
@@ -456,8 +455,11 @@ def _solve_on_active_set(problem: _Problem, rows: np.ndarray, codes: np.ndarray)
         rows.astype(np.int64),
         np.ascontiguousarray(codes),
         _KKT_DELTA,
+        _VERIFY_TOL,
         _DUAL_TOL,
     )
+    x[~certified] = np.nan
+    return x
 
 
 def _subproblem(problem: _Problem, rows: np.ndarray) -> _Problem:
@@ -471,31 +473,33 @@ def _solve_all(problem: _Problem, batch: int) -> tuple[np.ndarray, np.ndarray]:
     """Solve every sample; returns the answers and which failed verification.
 
     Neighbouring samples of a table differ little, and so do their optimal active sets.
-    qpOASES solves every :data:`_SEED_EVERY`-th sample; each other sample is solved on the
-    active set of the solved sample before it (:func:`_solve_on_active_set`), which is exact
-    wherever the KKT conditions certify it, and the samples they do not certify go to
-    qpOASES as well. Every answer is verified against its QP afterwards.
+    qpOASES solves every 64th sample (a seed); each other sample is solved on the active set
+    of the seed before it, then of the one after it (:func:`_solve_on_active_set`), and kept
+    where its KKT conditions certify the optimum. Of the samples left, every 8th becomes a
+    seed in turn, and what is still left goes to qpOASES. Every answer is verified against its
+    QP afterwards.
     """
     m = problem.a.shape[0]
-    seeds = np.arange(0, m, _SEED_EVERY)
-    if problem.layout.relaxed or seeds.size == m:
-        answer = _solve_rows(problem, np.arange(m), batch)
-        return answer.x, ~_verify(problem, answer.x)
     x = np.zeros((m, problem.layout.nx))
-    seeded = _solve_rows(problem, seeds, batch)
-    x[seeds] = seeded.x
-    codes = _active_sets(_subproblem(problem, seeds), seeded)
-    # Each other sample tries the active set of the seed before it, then the one after it
-    # (where the set changed between two seeds).
-    rest = np.setdiff1d(np.arange(m), seeds)
-    for after in (0, 1):
-        seed = np.minimum(rest // _SEED_EVERY + after, seeds.size - 1)
-        x[rest], dual = _solve_on_active_set(problem, rest, codes[seed])
-        rest = rest[~(dual & _verify(problem, x)[rest])]
-        if rest.size == 0:
-            break
-    if rest.size:
-        x[rest] = _solve_rows(problem, rest, batch).x
+    pending = np.arange(m)
+    if not problem.layout.relaxed:
+        for stride in _SEED_STRIDES:
+            if pending.size <= stride:
+                break
+            at = np.arange(0, pending.size, stride)
+            seeds = pending[at]
+            seeded = _solve_rows(problem, seeds, batch)
+            x[seeds] = seeded.x
+            codes = _active_sets(_subproblem(problem, seeds), seeded)
+            position = np.setdiff1d(np.arange(pending.size), at)
+            for after in (0, 1):
+                rows = pending[position]
+                seed = np.minimum(position // stride + after, seeds.size - 1)
+                x[rows] = _solve_on_active_set(problem, rows, codes[seed])
+                position = position[np.isnan(x[rows, 0])]
+            pending = pending[position]
+    if pending.size:
+        x[pending] = _solve_rows(problem, pending, batch).x
     return x, ~_verify(problem, x)
 
 
