@@ -259,24 +259,15 @@ def _lu_solve(matrix: np.ndarray, rhs: np.ndarray) -> bool:
 
 @njit(cache=True)
 def _equality_qp(
-    a: np.ndarray,
-    lba: np.ndarray,
-    uba: np.ndarray,
-    lbx: np.ndarray,
-    ubx: np.ndarray,
-    h: np.ndarray,
-    g: np.ndarray,
-    s: int,
-    code: np.ndarray,
-    delta: float,
-    x: np.ndarray,
-    lam: np.ndarray,
+    qp: tuple, s: int, code: np.ndarray, delta: float, x: np.ndarray, lam: np.ndarray
 ) -> bool:
-    """Sample ``s``'s QP with the constraints ``code != 0`` held as equalities.
+    """Sample ``s``'s QP (see :func:`solve_on_active_sets`) with the constraints
+    ``code != 0`` held as equalities.
 
     Fills ``x`` (nx,) and ``lam`` (one multiplier per constraint, 0 for inactive ones);
     returns False for a singular system.
     """
+    a, lba, uba, lbx, ubx, h, g = qp
     na, nx = a.shape[1], a.shape[2]
     active = np.flatnonzero(code)
     k = active.size
@@ -326,13 +317,7 @@ def _equality_qp(
 
 @njit(cache=True)
 def solve_on_active_sets(
-    a: np.ndarray,
-    lba: np.ndarray,
-    uba: np.ndarray,
-    lbx: np.ndarray,
-    ubx: np.ndarray,
-    h: np.ndarray,
-    g: np.ndarray,
+    qp: tuple,
     rows: np.ndarray,
     codes: np.ndarray,
     delta: float,
@@ -341,14 +326,15 @@ def solve_on_active_sets(
 ) -> tuple[np.ndarray, np.ndarray]:
     """Convex QPs solved on guessed active sets, each answer certified by its KKT conditions.
 
-    Sample ``rows[i]`` is ``min ½xᵀdiag(h)x + gᵀx`` s.t. ``lba <= a x <= uba`` and
-    ``lbx <= x <= ubx``. ``codes[i]`` guesses its active constraints (rows of ``a``, then the
-    variables' bounds; 2 an equality, 1 an upper bound, -1 a lower, 0 inactive), held as
-    equalities (:func:`_equality_qp`). The answer is certified when every constraint holds
+    ``qp`` is ``(a, lba, uba, lbx, ubx, h, g)``: sample ``rows[i]`` is
+    ``min ½xᵀdiag(h)x + gᵀx`` s.t. ``lba <= a x <= uba`` and ``lbx <= x <= ubx``.
+    ``codes[i]`` guesses its active constraints (rows of ``a``, then the variables' bounds;
+    2 an equality, 1 an upper bound, -1 a lower, 0 inactive), held as equalities (:func:`_equality_qp`). The answer is certified when every constraint holds
     within ``primal_tol`` and every multiplier has its bound's sign within ``dual_tol``: the
     KKT conditions then hold and, the QP being strictly convex, it is the unique optimum.
     Returns x (m, nx) and which samples are certified (m,).
     """
+    a, lba, uba, lbx, ubx = qp[0], qp[1], qp[2], qp[3], qp[4]
     m, na, nx = rows.size, a.shape[1], a.shape[2]
     x_out = np.zeros((m, nx))
     certified = np.zeros(m, dtype=np.bool_)
@@ -357,7 +343,7 @@ def solve_on_active_sets(
     for i in range(m):
         s = rows[i]
         code = codes[i]
-        if not _equality_qp(a, lba, uba, lbx, ubx, h, g, s, code, delta, x, lam):
+        if not _equality_qp(qp, s, code, delta, x, lam):
             continue
         good = True
         for r in range(na + nx):

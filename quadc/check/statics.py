@@ -444,14 +444,9 @@ def _solve_on_active_set(problem: _Problem, rows: np.ndarray, codes: np.ndarray)
     being strictly convex, ``x`` is its unique optimum. The small dense solves run compiled
     (:func:`quadc.check.kernels.solve_on_active_sets`).
     """
+    qp = (problem.a, problem.lba, problem.uba, problem.lbx, problem.ubx, problem.h, problem.g)
     x, certified = kernels.solve_on_active_sets(
-        problem.a,
-        problem.lba,
-        problem.uba,
-        problem.lbx,
-        problem.ubx,
-        problem.h,
-        problem.g,
+        qp,
         rows.astype(np.int64),
         np.ascontiguousarray(codes),
         _KKT_DELTA,
