@@ -329,9 +329,10 @@ def solve_on_active_sets(
     ``qp`` is ``(a, lba, uba, lbx, ubx, h, g)``: sample ``rows[i]`` is
     ``min ½xᵀdiag(h)x + gᵀx`` s.t. ``lba <= a x <= uba`` and ``lbx <= x <= ubx``.
     ``codes[i]`` guesses its active constraints (rows of ``a``, then the variables' bounds;
-    2 an equality, 1 an upper bound, -1 a lower, 0 inactive), held as equalities (:func:`_equality_qp`). The answer is certified when every constraint holds
-    within ``primal_tol`` and every multiplier has its bound's sign within ``dual_tol``: the
-    KKT conditions then hold and, the QP being strictly convex, it is the unique optimum.
+    2 an equality, 1 an upper bound, -1 a lower, 0 inactive), held as equalities
+    (:func:`_equality_qp`). The answer is certified when every constraint holds within
+    ``primal_tol`` and every multiplier has its bound's sign within ``dual_tol``: the KKT
+    conditions then hold and, the QP being strictly convex, it is the unique optimum.
     Returns x (m, nx) and which samples are certified (m,).
     """
     a, lba, uba, lbx, ubx = qp[0], qp[1], qp[2], qp[3], qp[4]
