@@ -342,14 +342,21 @@ def _self_distances(ctx: CheckContext, cutoff: float) -> np.ndarray:
                 )
                 out[near, p] = np.maximum(out[near, p], capsule - other.radius)
     rows, cols = np.nonzero(out < cutoff)
-    for k, p in zip(rows.tolist(), cols.tolist(), strict=True):
-        first, second = (int(v) for v in pairs[p])
-        out[k, p] = _distance(
-            geom.shapes[first].geometry,
-            _transform(poses[first], k),
-            geom.shapes[second].geometry,
-            _transform(poses[second], k),
-        )
+    if rows.size:
+        # Each pair measured in its second shape's frame: one placement per coal call.
+        first, second = pairs[cols, 0], pairs[cols, 1]
+        shapes = geom.shapes
+        rotations = np.stack([p.rotation for p in poses])  # (G, N, 3, 3)
+        origins = np.stack([p.origin for p in poses])  # (G, N, 3)
+        r_second = rotations[second, rows]
+        relative = np.einsum("mji,mjk->mik", r_second, rotations[first, rows])
+        offset = np.einsum("mji,mj->mi", r_second, origins[first, rows] - origins[second, rows])
+        identity = coal.Transform3s()
+        for m, (k, p, a, b) in enumerate(
+            zip(rows.tolist(), cols.tolist(), first.tolist(), second.tolist(), strict=True)
+        ):
+            placed = coal.Transform3s(relative[m], offset[m])
+            out[k, p] = _distance(shapes[a].geometry, placed, shapes[b].geometry, identity)
     return np.minimum(out, CLEARANCE_CAP)
 
 

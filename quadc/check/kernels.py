@@ -226,12 +226,9 @@ def segment_box_distances(a: np.ndarray, b: np.ndarray, half: np.ndarray) -> np.
 
 
 @njit(cache=True)
-def _lu_solve(matrix: np.ndarray, rhs: np.ndarray) -> bool:
-    """Solve ``matrix x = rhs`` in place (Gaussian elimination, partial pivoting).
-
-    ``rhs`` becomes ``x``; returns False for a singular matrix (a zero pivot).
-    """
-    n = matrix.shape[0]
+def _lu(matrix: np.ndarray, n: int, swaps: np.ndarray) -> bool:
+    """LU factors of ``matrix[:n, :n]`` in place (partial pivoting, row ``k`` swapped with
+    ``swaps[k]``); False for a singular matrix (a zero pivot)."""
     for col in range(n):
         pivot = col
         for r in range(col + 1, n):
@@ -239,79 +236,104 @@ def _lu_solve(matrix: np.ndarray, rhs: np.ndarray) -> bool:
                 pivot = r
         if matrix[pivot, col] == 0.0:
             return False
+        swaps[col] = pivot
         if pivot != col:
             for c in range(n):
                 matrix[col, c], matrix[pivot, c] = matrix[pivot, c], matrix[col, c]
-            rhs[col], rhs[pivot] = rhs[pivot], rhs[col]
         for r in range(col + 1, n):
             factor = matrix[r, col] / matrix[col, col]
+            matrix[r, col] = factor
             if factor != 0.0:
-                for c in range(col, n):
+                for c in range(col + 1, n):
                     matrix[r, c] -= factor * matrix[col, c]
-                rhs[r] -= factor * rhs[col]
-    for r in range(n - 1, -1, -1):
-        total = rhs[r]
-        for c in range(r + 1, n):
-            total -= matrix[r, c] * rhs[c]
-        rhs[r] = total / matrix[r, r]
     return True
 
 
 @njit(cache=True)
+def _lu_solve(lu: np.ndarray, n: int, swaps: np.ndarray, rhs: np.ndarray) -> None:
+    """Solve ``A x = rhs`` in place with the factors of :func:`_lu`."""
+    for k in range(n):
+        rhs[k], rhs[swaps[k]] = rhs[swaps[k]], rhs[k]
+    for r in range(n):
+        for c in range(r):
+            rhs[r] -= lu[r, c] * rhs[c]
+    for r in range(n - 1, -1, -1):
+        for c in range(r + 1, n):
+            rhs[r] -= lu[r, c] * rhs[c]
+        rhs[r] /= lu[r, r]
+
+
+@njit(cache=True)
+def _lu_solve_transposed(lu: np.ndarray, n: int, swaps: np.ndarray, rhs: np.ndarray) -> None:
+    """Solve ``Aᵀ y = rhs`` in place with the factors of :func:`_lu` (P A = L U)."""
+    for r in range(n):  # Uᵀ z = rhs
+        for c in range(r):
+            rhs[r] -= lu[c, r] * rhs[c]
+        rhs[r] /= lu[r, r]
+    for r in range(n - 1, -1, -1):  # Lᵀ w = z
+        for c in range(r + 1, n):
+            rhs[r] -= lu[c, r] * rhs[c]
+    for k in range(n - 1, -1, -1):  # y = Pᵀ w
+        rhs[k], rhs[swaps[k]] = rhs[swaps[k]], rhs[k]
+
+
+@njit(cache=True)
 def _equality_qp(
-    qp: tuple, s: int, code: np.ndarray, delta: float, x: np.ndarray, lam: np.ndarray
+    qp: tuple, s: int, code: np.ndarray, delta: float, x: np.ndarray, lam: np.ndarray, work: tuple
 ) -> bool:
     """Sample ``s``'s QP (see :func:`solve_on_active_sets`) with the constraints
     ``code != 0`` held as equalities.
 
     Fills ``x`` (nx,) and ``lam`` (one multiplier per constraint, 0 for inactive ones);
-    returns False for a singular system.
+    returns False for a singular system. ``work`` holds scratch arrays: the active indices,
+    a square matrix, a right-hand side and pivots, each big enough for the KKT system.
     """
     a, lba, uba, lbx, ubx, h, g = qp
+    active, matrix, rhs, swaps = work
     na, nx = a.shape[1], a.shape[2]
-    active = np.flatnonzero(code)
-    k = active.size
-    c = np.zeros((k, nx))
-    b = np.empty(k)
+    k = 0
+    for r in range(na + nx):
+        if code[r] != 0:
+            active[k] = r
+            k += 1
+    square = k == nx
+    n = nx if square else nx + k
+    matrix[:n, :n] = 0.0
+    # Active rows: in the square case the matrix is C, else the KKT [H Cᵀ; C -δI].
+    base = 0 if square else nx
     for q in range(k):
         r = active[q]
         upper = code[r] != -1
         if r < na:
             for j in range(nx):
-                c[q, j] = a[s, r, j]
-            b[q] = uba[s, r] if upper else lba[s, r]
+                matrix[base + q, j] = a[s, r, j]
+            rhs[base + q] = uba[s, r] if upper else lba[s, r]
         else:
-            c[q, r - na] = 1.0
-            b[q] = ubx[r - na] if upper else lbx[r - na]
-    multipliers = np.empty(k)
-    if k == nx:  # a vertex: C x = b, then Cᵀ λ = -(g + H x)
-        x[:] = b
-        if not _lu_solve(c.copy(), x):
-            return False
+            matrix[base + q, r - na] = 1.0
+            rhs[base + q] = ubx[r - na] if upper else lbx[r - na]
+    if not square:
         for j in range(nx):
-            multipliers[j] = -(g[j] + h[j] * x[j])
-        if not _lu_solve(c.T.copy(), multipliers):
-            return False
-    else:  # [H Cᵀ; C -δI] [x; λ] = [-g; b]
-        n = nx + k
-        kkt = np.zeros((n, n))
-        rhs = np.empty(n)
-        for j in range(nx):
-            kkt[j, j] = h[j]
+            matrix[j, j] = h[j]
             rhs[j] = -g[j]
+            for q in range(k):
+                matrix[j, nx + q] = matrix[nx + q, j]
         for q in range(k):
-            for j in range(nx):
-                kkt[j, nx + q] = c[q, j]
-                kkt[nx + q, j] = c[q, j]
-            kkt[nx + q, nx + q] = -delta
-            rhs[nx + q] = b[q]
-        if not _lu_solve(kkt, rhs):
-            return False
-        x[:] = rhs[:nx]
-        multipliers[:] = rhs[nx:]
+            matrix[nx + q, nx + q] = -delta
+    if not _lu(matrix, n, swaps):
+        return False
+    _lu_solve(matrix, n, swaps, rhs)
     lam[:] = 0.0
-    for q in range(k):
-        lam[active[q]] = multipliers[q]
+    if square:  # a vertex: C x = b, then Cᵀ λ = -(g + H x) with the same factors
+        x[:] = rhs[:nx]
+        for j in range(nx):
+            rhs[j] = -(g[j] + h[j] * x[j])
+        _lu_solve_transposed(matrix, n, swaps, rhs)
+        for q in range(k):
+            lam[active[q]] = rhs[q]
+    else:
+        x[:] = rhs[:nx]
+        for q in range(k):
+            lam[active[q]] = rhs[nx + q]
     return True
 
 
@@ -341,10 +363,17 @@ def solve_on_active_sets(
     certified = np.zeros(m, dtype=np.bool_)
     x = np.empty(nx)
     lam = np.empty(na + nx)
+    size = 2 * nx + na
+    work = (
+        np.empty(na + nx, dtype=np.int64),
+        np.empty((size, size)),
+        np.empty(size),
+        np.empty(size, dtype=np.int64),
+    )
     for i in range(m):
         s = rows[i]
         code = codes[i]
-        if not _equality_qp(qp, s, code, delta, x, lam):
+        if not _equality_qp(qp, s, code, delta, x, lam, work):
             continue
         good = True
         for r in range(na + nx):
