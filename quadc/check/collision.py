@@ -120,23 +120,17 @@ class _Terrain:
         near_of = [np.flatnonzero(self.distance[:, g] < REFINE) for g in range(len(geom))]
         refined = [g for g in range(len(geom)) if near_of[g].size]
         if refined:
-            centres = [geom.spheres(g, poses[g].rows(near_of[g])) for g in refined]
-            fine = envelope.signed_distance(
-                np.concatenate([c.reshape(-1, 3) for c in centres]),
-                np.concatenate(
-                    [
-                        np.full(c.shape[0] * c.shape[1], geom.shapes[g].cover_radius)
-                        for g, c in zip(refined, centres, strict=True)
-                    ]
-                ),
-                CLEARANCE_CAP,
-            )
-            start = 0
-            for g, c in zip(refined, centres, strict=True):
-                m, k = c.shape[:2]
-                part = fine[start : start + m * k].reshape(m, k).min(axis=1)
-                start += m * k
+            boxes = envelope.sorted_boxes
+            for g in refined:
                 r = near_of[g]
+                part = kernels.covers_to_boxes(
+                    poses[g].origin[r],
+                    poses[g].rotation[r],
+                    geom.shapes[g].cover,
+                    geom.shapes[g].cover_radius,
+                    CLEARANCE_CAP,
+                    boxes,
+                )
                 self.distance[r, g] = np.maximum(self.distance[r, g], part)
         self._narrow(cutoff)
         self.distance = np.minimum(self.distance, CLEARANCE_CAP)
@@ -298,18 +292,18 @@ def _self_distances(ctx: CheckContext, cutoff: float) -> np.ndarray:
         apart = np.maximum(lo_b - hi_a, lo_a - hi_b)
         return np.sqrt(np.square(np.maximum(apart, 0.0)).sum(axis=-1))
 
-    out = np.empty((n, len(pairs)))
+    out = np.empty((len(pairs), n))  # pair-major while filled
     for a, b, members in _blocks(geom):
         bound = gap(*group(a), *group(b))
-        out[:, members] = bound[:, None]
+        out[members] = bound[None, :]
         rows = np.flatnonzero(bound < cutoff)
         if rows.size == 0:
             continue
         for p in members.tolist():
             i, j = pairs[p]
             d = kernels.aabb_gaps(lo, hi, int(i), int(j), rows)
-            out[rows, p] = np.maximum(out[rows, p], d)
-            near = rows[out[rows, p] < cutoff]
+            out[p, rows] = np.maximum(out[p, rows], d)
+            near = rows[out[p, rows] < cutoff]
             if near.size == 0:
                 continue
             if geom.shapes[i].kind != "box" and geom.shapes[j].kind != "box":
@@ -319,7 +313,7 @@ def _self_distances(ctx: CheckContext, cutoff: float) -> np.ndarray:
                     *_axis(geom, i, poses[i].rows(near)), *_axis(geom, j, poses[j].rows(near))
                 )
                 bound = core - geom.shapes[i].radius - geom.shapes[j].radius
-                out[near, p] = np.maximum(out[near, p], bound)
+                out[p, near] = np.maximum(out[p, near], bound)
                 continue
             # A link against the body's box: its spheres measured exactly against the box
             # are a tighter bound, which keeps thighs beside the body out of the narrow phase.
@@ -328,11 +322,17 @@ def _self_distances(ctx: CheckContext, cutoff: float) -> np.ndarray:
             box, other = geom.shapes[i], geom.shapes[j]
             if other.kind == "box":
                 continue
-            centres = geom.spheres(j, poses[j].rows(near))
-            local = (centres - poses[i].origin[near, None]) @ poses[i].rotation[near]
-            sphere = _box_distance(local, box.half) - other.cover_radius
-            out[near, p] = np.maximum(out[near, p], sphere.min(axis=1))
-            near = near[out[near, p] < cutoff]
+            sphere = kernels.covers_to_placed_box(
+                poses[j].origin[near],
+                poses[j].rotation[near],
+                other.cover,
+                other.cover_radius,
+                poses[i].origin[near],
+                poses[i].rotation[near],
+                box.half,
+            )
+            out[p, near] = np.maximum(out[p, near], sphere)
+            near = near[out[p, near] < cutoff]
             if other.kind in ("cylinder", "capsule") and near.size:
                 # Tighter still: the capsule round the cylinder, exact at its side.
                 ends = np.stack(_axis(geom, j, poses[j].rows(near)), axis=1)
@@ -340,8 +340,8 @@ def _self_distances(ctx: CheckContext, cutoff: float) -> np.ndarray:
                 capsule = kernels.segment_box_distances(
                     np.ascontiguousarray(local[:, 0]), np.ascontiguousarray(local[:, 1]), box.half
                 )
-                out[near, p] = np.maximum(out[near, p], capsule - other.radius)
-    rows, cols = np.nonzero(out < cutoff)
+                out[p, near] = np.maximum(out[p, near], capsule - other.radius)
+    cols, rows = np.nonzero(out < cutoff)
     if rows.size:
         # Each pair measured in its second shape's frame: one placement per coal call.
         first, second = pairs[cols, 0], pairs[cols, 1]
@@ -356,8 +356,8 @@ def _self_distances(ctx: CheckContext, cutoff: float) -> np.ndarray:
             zip(rows.tolist(), cols.tolist(), first.tolist(), second.tolist(), strict=True)
         ):
             placed = coal.Transform3s(relative[m], offset[m])
-            out[k, p] = _distance(shapes[a].geometry, placed, shapes[b].geometry, identity)
-    return np.minimum(out, CLEARANCE_CAP)
+            out[p, k] = _distance(shapes[a].geometry, placed, shapes[b].geometry, identity)
+    return np.minimum(out, CLEARANCE_CAP).T
 
 
 def check(ctx: CheckContext) -> CheckResult:

@@ -127,8 +127,8 @@ class BoxSet:
         ]
 
     @cached_property
-    def _sorted(self) -> tuple:
-        """The boxes sorted by their smallest x, as the kernels take them."""
+    def sorted_boxes(self) -> tuple:
+        """The boxes sorted by their smallest x, as :mod:`quadc.check.kernels` takes them."""
         order = np.argsort(self.x_lo, kind="stable")
         widest = float((self.x_hi - self.x_lo).max()) if len(self) else 0.0
         return (
@@ -167,7 +167,7 @@ class BoxSet:
         m = spheres.radii.size
         if m == 0 or len(self) == 0:
             return np.full(m, np.inf), np.full(m, -1)
-        return kernels.spheres_to_boxes(spheres.points, spheres.radii, reach, self._sorted)
+        return kernels.spheres_to_boxes(spheres.points, spheres.radii, reach, self.sorted_boxes)
 
     def near(
         self, points: np.ndarray | Spheres, radii: np.ndarray | float, cutoff: float
@@ -180,7 +180,7 @@ class BoxSet:
         spheres = points if isinstance(points, Spheres) else Spheres.of(points, radii)
         if spheres.radii.size == 0 or len(self) == 0:
             return np.zeros(0, dtype=int), np.zeros(0, dtype=int)
-        return kernels.spheres_near_boxes(spheres.points, spheres.radii, cutoff, self._sorted)
+        return kernels.spheres_near_boxes(spheres.points, spheres.radii, cutoff, self.sorted_boxes)
 
 
 def _raised(box: Box, by: float) -> Box:

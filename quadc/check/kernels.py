@@ -66,7 +66,7 @@ def spheres_to_boxes(
             gets ``inf`` and index -1 [m].
         boxes: (center, rotation, half, aligned, x_lo, x_hi) of the boxes sorted by ``x_lo``,
             each sorted box's index in the caller's order (B,), and the largest
-            ``x_hi - x_lo`` [m] (:attr:`quadc.check.geometry.BoxSet._sorted`).
+            ``x_hi - x_lo`` [m] (:attr:`quadc.check.geometry.BoxSet.sorted_boxes`).
     """
     center, rotation, half, aligned, x_lo, x_hi, index, widest = boxes
     m = points.shape[0]
@@ -393,3 +393,69 @@ def solve_on_active_sets(
         x_out[i] = x
         certified[i] = good
     return x_out, certified
+
+
+@njit(cache=True)
+def covers_to_boxes(
+    origins: np.ndarray,
+    rotations: np.ndarray,
+    cover: np.ndarray,
+    radius: float,
+    reach: float,
+    boxes: tuple,
+) -> np.ndarray:
+    """Smallest signed distance (m,) of each placed shape's covering spheres to the boxes.
+
+    Shape ``i`` stands at ``origins[i]`` (3,) turned by ``rotations[i]`` (3, 3); its spheres
+    of ``radius`` sit at ``cover`` (K, 3) in its frame. Boxes as in :func:`spheres_to_boxes`
+    (``inf`` where none is within ``reach`` in x).
+    """
+    center, rotation, half, aligned, x_lo, x_hi, _, widest = boxes
+    m, k = origins.shape[0], cover.shape[0]
+    best = np.full(m, np.inf)
+    window = np.empty(x_lo.size, dtype=np.int64)
+    for i in range(m):
+        rot = rotations[i]
+        for c in range(k):
+            px = origins[i, 0] + rot[0, 0] * cover[c, 0] + rot[0, 1] * cover[c, 1]
+            px += rot[0, 2] * cover[c, 2]
+            py = origins[i, 1] + rot[1, 0] * cover[c, 0] + rot[1, 1] * cover[c, 1]
+            py += rot[1, 2] * cover[c, 2]
+            pz = origins[i, 2] + rot[2, 0] * cover[c, 0] + rot[2, 1] * cover[c, 1]
+            pz += rot[2, 2] * cover[c, 2]
+            for w in range(_window(px, reach + radius, x_lo, x_hi, widest, window)):
+                b = window[w]
+                d = _box_signed_distance(px, py, pz, center[b], rotation[b], half[b], aligned[b])
+                best[i] = min(best[i], d - radius)
+    return best
+
+
+@njit(cache=True)
+def covers_to_placed_box(
+    origins: np.ndarray,
+    rotations: np.ndarray,
+    cover: np.ndarray,
+    radius: float,
+    box_origins: np.ndarray,
+    box_rotations: np.ndarray,
+    half: np.ndarray,
+) -> np.ndarray:
+    """Smallest signed distance (m,) of a shape's covering spheres (as in
+    :func:`covers_to_boxes`) to a box that moves too: at ``box_origins[i]`` turned by
+    ``box_rotations[i]``, of half sides ``half``."""
+    m, k = origins.shape[0], cover.shape[0]
+    best = np.full(m, np.inf)
+    for i in range(m):
+        rot, box_rot = rotations[i], box_rotations[i]
+        for c in range(k):
+            world = np.empty(3)
+            for r in range(3):
+                world[r] = origins[i, r] - box_origins[i, r]
+                for q in range(3):
+                    world[r] += rot[r, q] * cover[c, q]
+            local = np.empty(3)
+            for q in range(3):
+                local[q] = box_rot[0, q] * world[0] + box_rot[1, q] * world[1]
+                local[q] += box_rot[2, q] * world[2]
+            best[i] = min(best[i], _point_box(local, half) - radius)
+    return best
