@@ -459,3 +459,46 @@ def covers_to_placed_box(
                 local[q] += box_rot[2, q] * world[2]
             best[i] = min(best[i], _point_box(local, half) - radius)
     return best
+
+
+@njit(cache=True)
+def fill_balance_and_cones(
+    a: np.ndarray,
+    arm: np.ndarray,
+    normals: np.ndarray,
+    cone_cos: np.ndarray,
+    cone_sin: np.ndarray,
+    mu: float,
+    cone_row: int,
+) -> None:
+    """The statics QP's balance rows and friction-cone rows, written into ``a`` (M, na, nx).
+
+    Contact i's force φ_i takes columns 3i..3i+2. Rows 0-2: Σ φ_i; rows 3-5: Σ arm_i × φ_i;
+    then per contact the faces ``u_f·φ_i - mu n_i·φ_i`` with ``u_f = cos_f t1 + sin_f t2``
+    (t1, t2 the tangent basis of :func:`quadc.check.statics.tangent_basis`).
+    """
+    m, n = arm.shape[0], arm.shape[1]
+    faces = cone_cos.size
+    for s in range(m):
+        for i in range(n):
+            c = 3 * i
+            x, y, z = arm[s, i, 0], arm[s, i, 1], arm[s, i, 2]
+            for k in range(3):
+                a[s, k, c + k] = 1.0
+            # arm × φ: [[0, -z, y], [z, 0, -x], [-y, x, 0]]
+            a[s, 3, c + 1], a[s, 3, c + 2] = -z, y
+            a[s, 4, c + 0], a[s, 4, c + 2] = z, -x
+            a[s, 5, c + 0], a[s, 5, c + 1] = -y, x
+            nx, ny, nz = normals[s, i, 0], normals[s, i, 1], normals[s, i, 2]
+            if abs(nx) < 0.9:  # t1 = n × e_x
+                t1x, t1y, t1z = 0.0, nz, -ny
+            else:  # t1 = n × e_y
+                t1x, t1y, t1z = -nz, 0.0, nx
+            norm = np.sqrt(t1x * t1x + t1y * t1y + t1z * t1z)
+            t1x, t1y, t1z = t1x / norm, t1y / norm, t1z / norm
+            t2x, t2y, t2z = ny * t1z - nz * t1y, nz * t1x - nx * t1z, nx * t1y - ny * t1x
+            for f in range(faces):
+                row = cone_row + faces * i + f
+                a[s, row, c + 0] = cone_cos[f] * t1x + cone_sin[f] * t2x - mu * nx
+                a[s, row, c + 1] = cone_cos[f] * t1y + cone_sin[f] * t2y - mu * ny
+                a[s, row, c + 2] = cone_cos[f] * t1z + cone_sin[f] * t2z - mu * nz

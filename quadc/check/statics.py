@@ -153,13 +153,6 @@ def _face_angles(faces: int) -> tuple[np.ndarray, np.ndarray]:
     return np.cos(angles), np.sin(angles)
 
 
-def tangent_directions(normals: np.ndarray, faces: int = _FACES) -> np.ndarray:
-    """Unit directions (..., faces, 3) evenly spaced in each contact's tangent plane."""
-    t1, t2 = tangent_basis(normals)
-    cos, sin = _face_angles(faces)
-    return cos[:, None] * t1[..., None, :] + sin[:, None] * t2[..., None, :]
-
-
 def cone_values(normals: np.ndarray, forces: np.ndarray, friction: float) -> np.ndarray:
     """``u_i·f - μ cos(π/8) n·f`` (..., faces) of the octagonal cones: ``<= 0`` inside."""
     t1, t2 = tangent_basis(normals)
@@ -299,18 +292,18 @@ def _build(
         gravity_scaled: g/τmax (M, 12).
         friction: μ.
     """
-    m, n = arm.shape[0], layout.n
+    m = arm.shape[0]
     a = np.zeros((m, layout.na, layout.nx))
-    eye = np.eye(3)
-    for i in range(n):
-        a[:, 0:3, 3 * i : 3 * i + 3] = eye
-        a[:, 3:6, 3 * i : 3 * i + 3] = np.cross(arm[:, i, None, :], eye[None, :, :]).transpose(
-            0, 2, 1
-        )
-    cone = tangent_directions(normals) - friction * np.cos(np.pi / _FACES) * normals[:, :, None]
-    for i in range(n):
-        rows = slice(layout.cone_row + _FACES * i, layout.cone_row + _FACES * (i + 1))
-        a[:, rows, 3 * i : 3 * i + 3] = cone[:, i]
+    cos, sin = _face_angles(_FACES)
+    kernels.fill_balance_and_cones(
+        a,
+        np.ascontiguousarray(arm),
+        np.ascontiguousarray(normals),
+        cos,
+        sin,
+        friction * np.cos(np.pi / _FACES),
+        layout.cone_row,
+    )
     lba = np.full((m, layout.na), -np.inf)
     uba = np.zeros((m, layout.na))
     lba[:, :6] = uba[:, :6] = 0.0
@@ -608,5 +601,5 @@ __all__ = [
     "contact_jacobians",
     "contact_points",
     "solve_statics",
-    "tangent_directions",
+    "tangent_basis",
 ]
