@@ -92,10 +92,10 @@ def _axis_rotation(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
         out[:, j, i] = s
         return out
     x, y, z = axis
-    k = np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
+    skew = np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
     s = np.sin(angle)[:, None, None]
     c = np.cos(angle)[:, None, None]
-    return np.eye(3) + s * k + (1.0 - c) * (k @ k)
+    return np.eye(3) + s * skew + (1.0 - c) * (skew @ skew)
 
 
 def quat_to_matrix(quat_xyzw: np.ndarray) -> np.ndarray:

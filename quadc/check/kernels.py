@@ -91,8 +91,8 @@ def spheres_near_boxes(
     """Every (sphere, box) pair whose signed distance is below ``cutoff``: their indices."""
     center, rotation, half, aligned, x_lo, x_hi, index, widest = boxes
     count = 0
-    spheres = np.empty(16, dtype=np.int64)
-    boxes = np.empty(16, dtype=np.int64)
+    found = np.empty(16, dtype=np.int64)
+    found_box = np.empty(16, dtype=np.int64)
     window = np.empty(x_lo.size, dtype=np.int64)
     for i in range(points.shape[0]):
         px, py, pz, r = points[i, 0], points[i, 1], points[i, 2], radii[i]
@@ -100,13 +100,13 @@ def spheres_near_boxes(
             b = window[w]
             d = _box_signed_distance(px, py, pz, center[b], rotation[b], half[b], aligned[b])
             if d - r < cutoff:
-                if count == spheres.size:
-                    spheres = np.concatenate((spheres, np.empty_like(spheres)))
-                    boxes = np.concatenate((boxes, np.empty_like(boxes)))
-                spheres[count] = i
-                boxes[count] = index[b]
+                if count == found.size:
+                    found = np.concatenate((found, np.empty_like(found)))
+                    found_box = np.concatenate((found_box, np.empty_like(found_box)))
+                found[count] = i
+                found_box[count] = index[b]
                 count += 1
-    return spheres[:count], boxes[:count]
+    return found[:count], found_box[:count]
 
 
 @njit(cache=True)

@@ -362,9 +362,9 @@ def _solve_block(problem: _Problem, rows: np.ndarray) -> _Answer | None:
     lam_x = np.zeros(layout.nx * batch)
     buffer = conic.buffer
     for i, values in enumerate(inputs):
-        buffer.set_arg(i, memoryview(values))  # type: ignore[attr-defined]
+        buffer.set_arg(i, memoryview(values))  # type: ignore[attr-defined,arg-type]
     for i, values in ((0, x), (2, lam_a), (3, lam_x)):  # outputs: x, cost, lam_a, lam_x
-        buffer.set_res(i, memoryview(values))  # type: ignore[attr-defined]
+        buffer.set_res(i, memoryview(values))  # type: ignore[attr-defined,arg-type]
     with _quiet_stdout():
         conic.evaluate()  # type: ignore[operator]
     if buffer.ret() != 0 and batch > 1:  # type: ignore[attr-defined]
