@@ -9,6 +9,7 @@ import pytest
 from quadc.check import run_checks
 from quadc.compiler import compile_mission
 from quadc.exceptions import CapabilityError
+from quadc.gaits import crawling
 from quadc.io.csv import csv_bytes, parse_csv
 from quadc.mission import parse_mission
 from quadc.summary import configuration_sequence
@@ -119,6 +120,32 @@ def test_sand_is_walked_and_stones_are_crawled_sprawling():
     sand = next(s for s in result.plan.segments if s.segment.type == "sand")
     flat = next(s for s in result.plan.segments if s.segment.type == "flat")
     assert sand.clearance > flat.clearance  # "increased leg-swing height"
+
+
+@pytest.mark.parametrize("name", ["sand_stones", "course"])
+def test_crawling_wheels_rest_clear_of_the_case_edges(name):
+    """The crawl's rests are planned at once so that every wheel jumps an edge's zone whole:
+    a resting wheel's rim keeps the margin before an edge it has not reached and the larger
+    one past an edge it has passed (a lagging crawl lands its wheels behind the plan)."""
+    result = compiled(name)
+    traj, robot = result.trajectory, result.robot
+    still = np.r_[np.all(np.diff(traj.base_position, axis=0) == 0.0, axis=1), False]
+    resting = (traj.gait == "crawling") & traj.body_contact.astype(bool) & still
+    kin = robot.kinematics(
+        traj.base_position[resting], traj.base_quat[resting], traj.joints[resting]
+    )
+    centres = kin.wheels()[:, :, 0]
+    r = robot.wheel_radius
+    for edge in result.terrain.edges:
+        gap = centres - edge.x
+        inside = (gap > -(r + crawling.WHEEL_EDGE_MARGIN_BEFORE) + 1e-6) & (
+            gap < r + crawling.WHEEL_EDGE_MARGIN_PAST - 1e-6
+        )
+        assert not inside.any(), (edge.x, gap[inside].min())
+    rests = np.unique(np.round(traj.base_position[resting, 0], 9))
+    steps = np.diff(rests)
+    assert steps[:-1].min() >= crawling.MIN_CRAWL_STRIDE - 1e-9
+    assert steps.max() <= crawling.MAX_CRAWL_STRIDE + 1e-9
 
 
 def test_stairs_down_bend_the_knees_forward():

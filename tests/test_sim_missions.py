@@ -11,17 +11,11 @@ from tests.missions import REFERENCE, compiled
 
 #: Missions with stones cases, simulated on a second layout too.
 WITH_STONES = ("course", "sand_stones")
-#: Known failures, each with what it does in physics. On sand_stones' own layout (seed 7) the
-#: open-loop crawl lags its plan by 0.164 m at the stones case's end (the feet slide off stone
-#: edges in a few cycles); a body that far behind rests with its hind wheels on the case's end,
-#: pitched 12° nose down, so the front feet brush the floor as they swing and the hind feet
-#: the stones (four touches of 0.16-0.26 s). Seed 8 and both layouts of course pass.
-KNOWN = {
-    (
-        "sand_stones",
-        "planned",
-    ): "open-loop crawl lags 0.164 m; feet touch in swing at the case's end",
-}
+#: Known failures, each with what it does in physics (none at present). sand_stones' own
+#: layout (seed 7) failed while the crawl chose its steps one at a time: a wheel was laid on
+#: the stones case's end, and the lagging body rested its hind wheels on the corner, pitched
+#: 12° nose down, its front feet brushing the floor in swing (0.164 m behind its plan).
+KNOWN: dict[tuple[str, str], str] = {}
 
 
 def _cases() -> list:

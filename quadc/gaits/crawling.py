@@ -13,9 +13,14 @@ worst: the body is lifted to clear the case floor plus the largest stone, and th
 the case floor — they reach below the nominal surface rather than above it, so a foot that
 meets a stone early simply stops on it (position control), and the gait does not depend on
 where the stones lie.
+
+The rests between cycles are planned over the whole crawl at once (:func:`rest_positions`),
+so that no wheel is laid on or beside an edge of the case: a wheel must jump an edge whole.
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 
@@ -23,7 +28,7 @@ from quadc.gaits.builder import GaitBuilder, GaitError
 from quadc.gaits.climbing import EDGE_MARGIN, choose_foothold
 from quadc.gaits.transitions import feet_in_the_air, resting_pose
 from quadc.mission import Stones
-from quadc.robot import LEGS, pitch_quat
+from quadc.robot import LEGS
 
 #: Walking distance d of one crawling cycle [m].
 CRAWL_STRIDE = 0.15
@@ -31,8 +36,12 @@ CRAWL_STRIDE = 0.15
 BODY_CLEARANCE = 0.025
 #: How far behind its plan a crawling robot may be, for the wheels' lift [m].
 CRAWL_LAG = 0.15
-#: Least horizontal gap between a resting wheel's rim and an edge [m].
-WHEEL_EDGE_MARGIN = 0.05
+#: Least horizontal gap between a resting wheel's rim and an edge it has not reached [m].
+WHEEL_EDGE_MARGIN_BEFORE = 0.01
+#: ... and an edge it has passed [m] (see :func:`_wheel_intrusion`): as much as one step can
+#: jump. A wheel crosses 2 radii + both margins in one step, plus ~2 cm where the body pitches
+#: on or off a case 8 cm high (its wheels sit 0.12 m below the base): 0.197 m of the 0.2.
+WHEEL_EDGE_MARGIN_PAST = 0.065
 #: Closest a crawling foot comes to its hip, along x [m] (see :func:`crawl_to`).
 CRAWL_NEAR = 0.2
 #: A crawling foot aims this fraction of stone_size above a stones case floor [-].
@@ -58,38 +67,105 @@ def _lift_height(b: GaitBuilder, x0: float, x1: float) -> float:
     return need
 
 
-def _wheels_clear_of_edges(b: GaitBuilder, x: float) -> bool:
-    """No wheel rests against an edge when the body rests with its centre at x."""
-    z, pitch = resting_pose(b, x)
-    kin = b.robot.kinematics(
-        np.array([[x, 0.0, z]]), pitch_quat(np.array([pitch])), np.zeros((1, 12))
+#: Steepest resting pitch :func:`_wheel_intrusion` allows for when it looks for rests whose
+#: wheels might come near an edge [rad] (over an 8 cm case's end the body rests at 10.5°).
+_REST_PITCH_BOUND = math.radians(30.0)
+
+
+def _wheel_intrusion(b: GaitBuilder, x: float) -> float:
+    """How far the resting wheels reach into the zones they must keep clear of edges [m].
+
+    With the body's centre at x, each wheel's rim keeps :data:`WHEEL_EDGE_MARGIN_BEFORE` from
+    an edge it has not reached yet and :data:`WHEEL_EDGE_MARGIN_PAST` from one it has passed;
+    0 when every wheel is clear. The margin past an edge is the larger: a crawl lags its plan
+    (its feet slip back on stones), so a wheel lands behind where it was planned — further
+    from an edge ahead, but back towards, or onto, one just passed.
+    """
+    r = b.robot.wheel_radius
+    zones = [
+        (e.x - r - WHEEL_EDGE_MARGIN_BEFORE, e.x + r + WHEEL_EDGE_MARGIN_PAST)
+        for e in b.terrain.edges
+    ]
+    wheels = b.robot.wheel_in_base
+    # Where the body pitches, its wheels move along x by up to this much: a rest whose level
+    # wheels are further from every zone needs no resting pose.
+    reach = float(
+        np.max(
+            np.abs(wheels[:, 2]) * math.sin(_REST_PITCH_BOUND)
+            + np.abs(wheels[:, 0]) * (1.0 - math.cos(_REST_PITCH_BOUND))
+        )
     )
-    centres = kin.wheels()[0]
-    r = b.robot.wheel_radius + WHEEL_EDGE_MARGIN
-    return not any(abs(c[0] - e.x) < r for c in centres for e in b.terrain.edges)
+    level = x + wheels[:, 0]
+    if not any(((level > lo - reach) & (level < hi + reach)).any() for lo, hi in zones):
+        return 0.0
+    _z, pitch = resting_pose(b, x)
+    worst = 0.0
+    for wx, _wy, wz in wheels:
+        centre = x + wx * math.cos(pitch) + wz * math.sin(pitch)
+        for lo, hi in zones:
+            if lo < centre < hi:
+                worst = max(worst, min(centre - lo, hi - centre))
+    return worst
 
 
 #: A crawling foot keeps this much further from an edge than a walking one [m].
 CRAWL_EDGE_EXTRA = 0.05
 
-#: Longest crawling step the wheel placement may stretch to [m].
+#: Shortest and longest crawling steps the wheel placement may choose [m].
+MIN_CRAWL_STRIDE = 0.04
 MAX_CRAWL_STRIDE = 0.2
+#: Grid on which :func:`rest_positions` lays the body's rests [m]: fine enough that a step of
+#: MAX_CRAWL_STRIDE still jumps a zone (0.197 m wide where the body pitches 10.5°).
+REST_GRID = 0.002
 
 
-def _step_length(b: GaitBuilder, x: float, wanted: float, goal_x: float) -> float:
-    """The step nearest ``wanted`` after which no wheel rests against an edge.
+def rest_positions(b: GaitBuilder, x0: float, goal_x: float, stride: float) -> list[float]:
+    """Where the body rests between crawling cycles, from x0 (excluded) to goal_x (included).
 
-    Shorter or longer steps are tried, so that the wheels land before an edge and then jump
-    it whole; when none is clear (a course that packs edges tighter than a wheel), ``wanted``.
+    The steps are chosen over the whole crawl at once, by dynamic programming over rests on a
+    :data:`REST_GRID` grid from x0: each step between :data:`MIN_CRAWL_STRIDE` and
+    :data:`MAX_CRAWL_STRIDE` (the last one may be shorter). First no wheel rests against an
+    edge (:func:`_wheel_intrusion`; where edges are packed tighter than a step, the rests
+    reaching least into their zones, summed in squares), then the steps are as near
+    ``stride`` as they can be (the sum of squared differences, a short last step free). A
+    wheel must jump an edge's zone, 2 radii plus both margins, in one step; chosen one step
+    at a time, the steps cannot see a zone coming and push a wheel onto its edge.
     """
-    last = goal_x - x
-    candidates = np.arange(0.04, min(MAX_CRAWL_STRIDE, last) + 1e-9, 0.01)
-    if last <= MAX_CRAWL_STRIDE:
-        candidates = np.append(candidates, last)
-    for d in sorted(candidates, key=lambda d: (abs(d - wanted), -d)):
-        if _wheels_clear_of_edges(b, x + d):
-            return float(d)
-    return wanted
+    if goal_x <= x0 + 1e-9:
+        return []
+    n = math.floor((goal_x - x0) / REST_GRID + 1e-9)
+    xs = x0 + REST_GRID * np.arange(n + 1)
+    if goal_x - xs[-1] > 1e-9:
+        xs = np.append(xs, goal_x)
+    else:
+        xs[-1] = goal_x
+    last = xs.size - 1
+    intrusion = np.array([0.0] + [_wheel_intrusion(b, float(x)) ** 2 for x in xs[1:]])
+    # Cost of the best way to each rest: (intrusion, deviation), compared in that order.
+    bad = np.full(xs.size, np.inf)
+    dev = np.full(xs.size, np.inf)
+    prev = np.full(xs.size, -1)
+    bad[0] = dev[0] = 0.0
+    for j in range(1, xs.size):
+        d = xs[j] - xs[:j]
+        low = 1e-9 if j == last else MIN_CRAWL_STRIDE - 1e-9
+        ok = (d >= low) & (d <= MAX_CRAWL_STRIDE + 1e-9) & np.isfinite(bad[:j])
+        if not ok.any():
+            continue
+        step = np.maximum(d - stride, 0.0) if j == last else d - stride
+        least = np.where(ok, bad[:j], np.inf)
+        ok &= least <= least.min() + 1e-12
+        total = np.where(ok, dev[:j] + step**2, np.inf)
+        i = int(np.argmin(total))
+        bad[j], dev[j], prev[j] = bad[i] + intrusion[j], total[i], i
+    if not np.isfinite(bad[last]):
+        raise GaitError(f"x = {x0:.3f} m (crawling)", "no sequence of steps reaches the goal")
+    rests = []
+    j = last
+    while j > 0:
+        rests.append(float(xs[j]))
+        j = int(prev[j])
+    return rests[::-1]
 
 
 def _aim(b: GaitBuilder, leg: int, x: float) -> np.ndarray:
@@ -118,12 +194,9 @@ def crawl_to(b: GaitBuilder, goal_x: float, stride: float = CRAWL_STRIDE) -> Non
     # edge its foot stepped past, and a crawl on stones lags its plan by centimetres.
     margin = b.robot.foot_radius + EDGE_MARGIN + CRAWL_EDGE_EXTRA
     intervals = [(f.x0, f.x1) for f in b.terrain.safe_footholds(margin) if f.x1 > f.x0]
-    for _cycle in range(1000):
+    for x_new in rest_positions(b, float(b.stance.base[0]), goal_x, stride):
         x = float(b.stance.base[0])
-        if x >= goal_x - 1e-9:
-            return
-        d = _step_length(b, x, min(stride, goal_x - x), goal_x)
-        x_new = x + d
+        d = x_new - x
         where = f"x = {x:.3f} m (crawling)"
         targets = {}
         for leg in range(4):
@@ -140,7 +213,13 @@ def crawl_to(b: GaitBuilder, goal_x: float, stride: float = CRAWL_STRIDE) -> Non
         b.move_body(np.array([x, 0.0, z_lift]), 0.0, gait="crawling", body_contact=False)
         b.move_body(np.array([x_new, 0.0, z_lift]), 0.0, gait="crawling", body_contact=False)
         b.move_body(np.array([x_new, 0.0, rest_z]), rest_pitch, gait="crawling", body_contact=True)
-    raise GaitError(f"x = {b.stance.base[0]:.3f} m", "the crawl makes no progress")
 
 
-__all__ = ["BODY_CLEARANCE", "CRAWL_NEAR", "CRAWL_STRIDE", "FEET_CLEARANCE", "crawl_to"]
+__all__ = [
+    "BODY_CLEARANCE",
+    "CRAWL_NEAR",
+    "CRAWL_STRIDE",
+    "FEET_CLEARANCE",
+    "crawl_to",
+    "rest_positions",
+]
