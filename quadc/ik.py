@@ -20,8 +20,11 @@ joint limits :class:`~quadc.exceptions.JointLimitError`; nothing is clamped and 
 from __future__ import annotations
 
 import enum
+import math
+import weakref
 
 import numpy as np
+from numba import njit
 
 from quadc.exceptions import JointLimitError, UnreachableError
 from quadc.robot import LEGS, Leg, Robot
@@ -156,6 +159,58 @@ def knee_of(kfe: np.ndarray) -> np.ndarray:
     return np.where(np.asarray(kfe) >= 0, 1, -1)
 
 
+@njit(cache=True)
+def _wrap_scalar(angle: float) -> float:
+    wrapped = (angle + math.pi) % (2 * math.pi) - math.pi
+    return math.pi if wrapped == -math.pi else wrapped
+
+
+@njit(cache=True)
+def _solve_feet(
+    feet: np.ndarray, knees: np.ndarray, legs: np.ndarray, slack: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`leg_ik` for the four legs of N samples at once, compiled.
+
+    ``legs`` (4, 14) holds each leg's HAA position in the base (3), thigh, shank, lateral
+    offset, shortest and longest reach, then its joints' lower (3) and upper (3) limits.
+    Returns the angles (N, 12) and which targets are out of reach or have an answer outside
+    the limits (N, 4), for :func:`solve_legs` to report.
+    """
+    n = feet.shape[0]
+    out = np.empty((n, 12))
+    bad = np.zeros((n, 4), dtype=np.bool_)
+    for k in range(n):
+        for i in range(4):
+            x = feet[k, i, 0] - legs[i, 0]
+            y = feet[k, i, 1] - legs[i, 1]
+            z = feet[k, i, 2] - legs[i, 2]
+            l1, l2, d, r_min, r_max = legs[i, 3], legs[i, 4], legs[i, 5], legs[i, 6], legs[i, 7]
+            radial2 = y * y + z * z - d * d
+            s = math.sqrt(max(radial2, 0.0))
+            span = math.sqrt(x * x + max(radial2, 0.0))
+            finite = math.isfinite(x) and math.isfinite(y) and math.isfinite(z)
+            if radial2 < 0 or span > r_max + slack or span < r_min - slack or not finite:
+                bad[k, i] = True
+                out[k, 3 * i : 3 * i + 3] = 0.0
+                continue
+            below = _wrap_scalar(math.atan2(z, y) - math.atan2(-s, d))
+            above = _wrap_scalar(math.atan2(z, y) - math.atan2(s, d))
+            if abs(above) < abs(below) - 1e-12:
+                q1, z_leg = above, s
+            else:
+                q1, z_leg = below, -s
+            cos3 = (span * span - l1 * l1 - l2 * l2) / (2 * l1 * l2)
+            q3 = knees[k, i] * math.acos(min(max(cos3, -1.0), 1.0))
+            q2 = _wrap_scalar(
+                math.atan2(-x, -z_leg) - math.atan2(l2 * math.sin(q3), l1 + l2 * math.cos(q3))
+            )
+            out[k, 3 * i], out[k, 3 * i + 1], out[k, 3 * i + 2] = q1, q2, q3
+            for j, q in enumerate((q1, q2, q3)):
+                if q < legs[i, 8 + j] - 1e-12 or q > legs[i, 11 + j] + 1e-12:
+                    bad[k, i] = True
+    return out, bad
+
+
 def solve_legs(
     robot: Robot,
     feet_in_base: np.ndarray,
@@ -164,6 +219,9 @@ def solve_legs(
     context: str = "",
 ) -> np.ndarray:
     """Canonical joint angles (N, 12) for foot centres in the base frame (N, 4, 3).
+
+    The closed form of :func:`leg_ik` for all four legs in one compiled pass; a target out of
+    reach or an answer outside the joint limits raises as :func:`leg_ik` does.
 
     Args:
         robot: the robot.
@@ -174,14 +232,35 @@ def solve_legs(
     feet = np.asarray(feet_in_base, dtype=float)
     if feet.ndim == 2:
         feet = feet[None]
-    knees = np.broadcast_to(np.asarray(knees), (feet.shape[0], 4))
-    out = np.empty((feet.shape[0], 12))
-    for i, name in enumerate(LEGS):
-        leg = robot.legs[name]
-        out[:, 3 * i : 3 * i + 3] = leg_ik(
-            leg, feet[:, i] - leg.hip_in_base, knees[:, i], context=context
-        )
+    knees = np.broadcast_to(np.asarray(knees, dtype=float), (feet.shape[0], 4))
+    out, bad = _solve_feet(
+        np.ascontiguousarray(feet), np.ascontiguousarray(knees), _leg_table(robot), _REACH_SLACK
+    )
+    if bad.any():  # the leg-by-leg solver raises with its message
+        for i, name in enumerate(LEGS):
+            leg = robot.legs[name]
+            leg_ik(leg, feet[:, i] - leg.hip_in_base, knees[:, i], context=context)
     return out
+
+
+_LEG_TABLES: weakref.WeakKeyDictionary[Robot, np.ndarray] = weakref.WeakKeyDictionary()
+
+
+def _leg_table(robot: Robot) -> np.ndarray:
+    """The legs' geometry as :func:`_solve_feet` takes it (4, 14), one per robot."""
+    table = _LEG_TABLES.get(robot)
+    if table is None:
+        table = np.array(
+            [
+                [*robot.legs[name].hip_in_base, robot.legs[name].thigh, robot.legs[name].shank]
+                + [robot.legs[name].lateral, *robot.legs[name].reach]
+                + [*robot.legs[name].lower, *robot.legs[name].upper]
+                for name in LEGS
+            ],
+            dtype=float,
+        )
+        _LEG_TABLES[robot] = table
+    return table
 
 
 __all__ = [

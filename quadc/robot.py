@@ -15,6 +15,7 @@ Poses of the base are given as a position ``base_in_world`` (N, 3) and a unit qu
 from __future__ import annotations
 
 import hashlib
+import math
 from dataclasses import dataclass, field
 from functools import cached_property
 from importlib import resources
@@ -22,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
+from numba import njit
 
 from quadc.exceptions import RobotModelError
 
@@ -44,6 +46,79 @@ def default_urdf() -> Path:
     if packaged.is_file():
         return Path(str(packaged))
     return _REPO_URDF
+
+
+@njit(cache=True)
+def _chain_poses(
+    base: np.ndarray,
+    quat: np.ndarray,
+    joints: np.ndarray,
+    offsets: np.ndarray,
+    wheels: np.ndarray,
+    axes: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Link poses of N samples along the four legs, compiled (see :meth:`Robot.kinematics`).
+
+    The base turns by the quaternions ``quat`` (N, 4), x, y, z, w (as :func:`quat_to_matrix`).
+
+    ``offsets`` (4, 4, 3): per leg the HAA joint in the base, HFE in the hip, KFE in the
+    thigh and the foot in the shank; ``wheels`` (4, 3) in the base; ``axes`` (12, 2): each
+    joint's coordinate axis (0, 1, 2) and its sign. Returns positions (21, N, 3) — the base,
+    then per leg its wheel, hip, thigh, shank and foot —, rotations (13, N, 3, 3) — the base,
+    then per leg its hip, thigh and shank — and the joints' world axes (12, N, 3).
+    """
+    n = base.shape[0]
+    pos = np.empty((21, n, 3))
+    rot = np.empty((13, n, 3, 3))
+    world_axes = np.empty((12, n, 3))
+    for s in range(n):
+        x, y, z, w = quat[s, 0], quat[s, 1], quat[s, 2], quat[s, 3]
+        rot_base = rot[0, s]
+        rot_base[0, 0] = 1 - 2 * (y * y + z * z)
+        rot_base[0, 1] = 2 * (x * y - z * w)
+        rot_base[0, 2] = 2 * (x * z + y * w)
+        rot_base[1, 0] = 2 * (x * y + z * w)
+        rot_base[1, 1] = 1 - 2 * (x * x + z * z)
+        rot_base[1, 2] = 2 * (y * z - x * w)
+        rot_base[2, 0] = 2 * (x * z - y * w)
+        rot_base[2, 1] = 2 * (y * z + x * w)
+        rot_base[2, 2] = 1 - 2 * (x * x + y * y)
+        pos[0, s] = base[s]
+        for leg in range(4):
+            for r in range(3):
+                pos[1 + 5 * leg, s, r] = base[s, r] + (
+                    rot_base[r, 0] * wheels[leg, 0]
+                    + rot_base[r, 1] * wheels[leg, 1]
+                    + rot_base[r, 2] * wheels[leg, 2]
+                )
+            parent_r = rot_base
+            parent_p = base[s]
+            for j in range(3):
+                p_index, r_index, joint = 2 + 5 * leg + j, 1 + 3 * leg + j, 3 * leg + j
+                for r in range(3):
+                    pos[p_index, s, r] = parent_p[r] + (
+                        parent_r[r, 0] * offsets[leg, j, 0]
+                        + parent_r[r, 1] * offsets[leg, j, 1]
+                        + parent_r[r, 2] * offsets[leg, j, 2]
+                    )
+                k, sign = int(axes[joint, 0]), axes[joint, 1]
+                c = math.cos(joints[s, joint])
+                sn = sign * math.sin(joints[s, joint])
+                i, m = (k + 1) % 3, (k + 2) % 3
+                for r in range(3):
+                    world_axes[joint, s, r] = sign * parent_r[r, k]
+                    rot[r_index, s, r, k] = parent_r[r, k]
+                    rot[r_index, s, r, i] = c * parent_r[r, i] + sn * parent_r[r, m]
+                    rot[r_index, s, r, m] = c * parent_r[r, m] - sn * parent_r[r, i]
+                parent_r = rot[r_index, s]
+                parent_p = pos[p_index, s]
+            for r in range(3):
+                pos[5 + 5 * leg, s, r] = parent_p[r] + (
+                    parent_r[r, 0] * offsets[leg, 3, 0]
+                    + parent_r[r, 1] * offsets[leg, 3, 1]
+                    + parent_r[r, 2] * offsets[leg, 3, 2]
+                )
+    return pos, rot, world_axes
 
 
 def _apply(rotation: np.ndarray, vector: np.ndarray) -> np.ndarray:
@@ -389,10 +464,61 @@ class Robot:
     def kinematics(
         self, base_in_world: np.ndarray, quat_base_to_world: np.ndarray, joints: np.ndarray
     ) -> Kinematics:
-        """Poses of every link for N samples (see :class:`Kinematics`)."""
+        """Poses of every link for N samples (see :class:`Kinematics`).
+
+        Compiled along the legs (:func:`_chain_poses`) when every joint turns about a
+        coordinate axis, as THU-QUAD II's do; otherwise in NumPy.
+        """
         base = np.atleast_2d(np.asarray(base_in_world, dtype=float))
-        rot_base = quat_to_matrix(np.atleast_2d(quat_base_to_world))
+        quat = np.atleast_2d(np.asarray(quat_base_to_world, dtype=float))
         joints = np.atleast_2d(np.asarray(joints, dtype=float))
+        chain = self._chain
+        if chain is None:
+            return self._kinematics_numpy(base, quat_to_matrix(quat), joints)
+        pos, rot, world_axes = _chain_poses(
+            np.ascontiguousarray(base),
+            np.ascontiguousarray(quat),
+            np.ascontiguousarray(joints),
+            *chain,
+        )
+        positions = {"base": pos[0]}
+        rotations = {"base": rot[0]}
+        axes = {}
+        for i, leg in enumerate(LEGS):
+            positions[f"{leg}_WHEEL"] = pos[1 + 5 * i]
+            rotations[f"{leg}_WHEEL"] = rot[0]
+            for j, kind in enumerate(LINK_KINDS[:3]):
+                positions[f"{leg}_{kind}"] = pos[2 + 5 * i + j]
+                rotations[f"{leg}_{kind}"] = rot[1 + 3 * i + j]
+                axes[self.legs[leg].joints[j]] = world_axes[3 * i + j]
+            positions[f"{leg}_FOOT"] = pos[5 + 5 * i]
+            rotations[f"{leg}_FOOT"] = rot[3 + 3 * i]
+        return Kinematics(positions, rotations, axes)
+
+    @cached_property
+    def _chain(self) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+        """The legs as :func:`_chain_poses` takes them; None if a joint's axis is oblique."""
+        offsets = np.array(
+            [
+                [g.hip_in_base, g.hfe_in_hip, g.kfe_in_thigh, g.foot_in_shank]
+                for g in (self.legs[leg] for leg in LEGS)
+            ],
+            dtype=float,
+        )
+        axes = np.zeros((12, 2))
+        for i, leg in enumerate(LEGS):
+            for j, name in enumerate(self.legs[leg].joints):
+                axis = self._axes[name]
+                unit = np.flatnonzero(np.abs(axis) == 1.0)
+                if unit.size != 1 or np.count_nonzero(axis) != 1:
+                    return None
+                axes[3 * i + j] = (unit[0], axis[unit[0]])
+        return offsets, np.ascontiguousarray(self.wheel_in_base, dtype=float), axes
+
+    def _kinematics_numpy(
+        self, base: np.ndarray, rot_base: np.ndarray, joints: np.ndarray
+    ) -> Kinematics:
+        """:meth:`kinematics` for joints about any axes."""
         positions = {"base": base}
         rotations = {"base": rot_base}
         axes = {}

@@ -95,3 +95,35 @@ def test_solve_legs_uses_each_legs_branch():
     knees = np.array([1, 1, -1, -1])
     joints = solve_legs(ROBOT, feet, knees)
     assert np.array_equal(np.sign(joints[0, 2::3]), knees)
+
+
+def test_solve_legs_is_leg_ik_on_every_leg_and_raises_as_it_does():
+    """solve_legs is compiled for speed: the same angles as leg_ik, leg by leg, on random
+    targets of both branches, and the same errors for a target out of reach or a limit."""
+    rng = np.random.default_rng(3)
+    n = 2000
+    feet = np.empty((n, 4, 3))
+    knees = rng.choice([-1, 1], size=(n, 4))
+    for i, leg in enumerate(LEGS):
+        geo = ROBOT.legs[leg]
+        q = np.stack(
+            [rng.uniform(-0.6, 0.6, n), rng.uniform(-1.5, 1.5, n), rng.uniform(0.2, 2.6, n)], 1
+        )
+        q[:, 2] *= knees[:, i]
+        feet[:, i] = leg_fk(geo, q) + geo.hip_in_base
+    joints = solve_legs(ROBOT, feet, knees)
+    for i, leg in enumerate(LEGS):
+        geo = ROBOT.legs[leg]
+        expected = leg_ik(geo, feet[:, i] - geo.hip_in_base, knees[:, i])
+        assert np.allclose(joints[:, 3 * i : 3 * i + 3], expected, atol=1e-12, rtol=0.0)
+    far = feet.copy()
+    far[7, 2] += [0.0, 0.0, -1.0]  # LH's foot a metre lower
+    with pytest.raises(UnreachableError) as info:
+        solve_legs(ROBOT, far, knees, context="t = 1 s")
+    assert info.value.leg == "LH" and "t = 1 s (target 7)" in str(info.value)
+    high = ROBOT.legs["LF"].hip_in_base + leg_fk(ROBOT.legs["LF"], np.array([[0.0, 3.0, 0.2]]))
+    over = feet[:1].copy()
+    over[0, 0] = high[0]
+    with pytest.raises(JointLimitError) as info:  # HFE 3.0 rad is past its stop
+        solve_legs(ROBOT, over, np.array([1, 1, 1, 1]))
+    assert info.value.joint == "LF_HFE"

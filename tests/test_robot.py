@@ -60,6 +60,20 @@ def test_vectorised_kinematics_equal_pinocchio(robot):
             assert np.allclose(full[:3, robot.v_index[3 * i : 3 * i + 3]], jac[n, i], atol=1e-12)
 
 
+def test_compiled_kinematics_equal_the_numpy_chain_for_any_axes(robot):
+    """THU-QUAD II's joints turn about coordinate axes, so link poses run compiled
+    (robot._chain_poses); the NumPy chain that any axes would take gives the same poses."""
+    from quadc.robot import quat_to_matrix
+
+    base, quat, joints = _random_states(robot, 200, 2)
+    fast = robot.kinematics(base, quat, joints)
+    slow = robot._kinematics_numpy(base, quat_to_matrix(quat), joints)
+    assert robot._chain is not None
+    for table in ("positions", "rotations", "axes"):
+        for name, value in getattr(slow, table).items():
+            assert np.allclose(getattr(fast, table)[name], value, atol=1e-14, rtol=0.0), name
+
+
 def _mujoco():
     spec = mujoco.MjSpec.from_file(str(URDF))
     spec.compiler.fusestatic = False
