@@ -240,6 +240,7 @@ def solve_legs(
         for i, name in enumerate(LEGS):
             leg = robot.legs[name]
             leg_ik(leg, feet[:, i] - leg.hip_in_base, knees[:, i], context=context)
+        raise AssertionError("the compiled IK refused a target that leg_ik solves")
     return out
 
 

@@ -472,6 +472,10 @@ class Robot:
         base = np.atleast_2d(np.asarray(base_in_world, dtype=float))
         quat = np.atleast_2d(np.asarray(quat_base_to_world, dtype=float))
         joints = np.atleast_2d(np.asarray(joints, dtype=float))
+        n = max(base.shape[0], quat.shape[0], joints.shape[0])  # one row stands for all
+        base = np.broadcast_to(base, (n, 3))
+        quat = np.broadcast_to(quat, (n, 4))
+        joints = np.broadcast_to(joints, (n, 12))
         chain = self._chain
         if chain is None:
             return self._kinematics_numpy(base, quat_to_matrix(quat), joints)

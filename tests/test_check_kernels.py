@@ -74,3 +74,32 @@ def test_sphere_queries_match_every_box_measured() -> None:
     spheres, hit = box_set.near(points, radii, 0.05)
     expected = set(zip(*np.nonzero(every < 0.05), strict=True))
     assert set(zip(spheres.tolist(), hit.tolist(), strict=True)) == expected
+
+
+def test_an_active_set_with_an_infinite_bound_or_a_nan_is_never_certified() -> None:
+    """The statics' shortcut keeps an answer only where its KKT conditions hold; an active set
+    that holds a row at an infinite bound, or data with NaN, must fall back to qpOASES."""
+    a = np.array([[[1.0, 1.0], [1.0, -1.0]]])
+    h, g = np.full(2, 1e-6), np.array([1.0, 0.0])
+    lbx, ubx = np.full(2, -np.inf), np.full(2, np.inf)
+    both_upper = np.array([[1, 1, 0, 0]], dtype=np.int8)
+    infinite = (a, np.zeros((1, 2)), np.full((1, 2), np.inf), lbx, ubx, h, g)
+    _, certified = kernels.solve_on_active_sets(
+        infinite, np.array([0]), both_upper, 1e-14, 1e-7, 1e-9
+    )
+    assert not certified[0]
+    # min x0 s.t. x0 + x1 >= 0, x0 - x1 >= 0: the vertex x = 0 with both rows at their
+    # lower bounds (multipliers of the lower sign) is the optimum...
+    finite = (a, np.zeros((1, 2)), np.full((1, 2), np.inf), lbx, ubx, np.zeros(2), g)
+    both_lower = np.array([[-1, -1, 0, 0]], dtype=np.int8)
+    x, certified = kernels.solve_on_active_sets(
+        finite, np.array([0]), both_lower, 1e-14, 1e-7, 1e-9
+    )
+    assert certified[0] and np.allclose(x[0], 0.0)
+    # ... and not once a row's data is NaN.
+    broken = (a.copy(), *finite[1:])
+    broken[0][0, 1, 1] = np.nan
+    _, certified = kernels.solve_on_active_sets(
+        broken, np.array([0]), both_lower, 1e-14, 1e-7, 1e-9
+    )
+    assert not certified[0]

@@ -60,9 +60,9 @@ def test_vectorised_kinematics_equal_pinocchio(robot):
             assert np.allclose(full[:3, robot.v_index[3 * i : 3 * i + 3]], jac[n, i], atol=1e-12)
 
 
-def test_compiled_kinematics_equal_the_numpy_chain_for_any_axes(robot):
-    """THU-QUAD II's joints turn about coordinate axes, so link poses run compiled
-    (robot._chain_poses); the NumPy chain that any axes would take gives the same poses."""
+def test_compiled_kinematics_equal_the_numpy_chain(robot):
+    """Link poses run compiled along the legs (robot._chain_poses); the NumPy chain gives the
+    same poses, and one row of a base, a quaternion or joints stands for every sample."""
     from quadc.robot import quat_to_matrix
 
     base, quat, joints = _random_states(robot, 200, 2)
@@ -72,6 +72,10 @@ def test_compiled_kinematics_equal_the_numpy_chain_for_any_axes(robot):
     for table in ("positions", "rotations", "axes"):
         for name, value in getattr(slow, table).items():
             assert np.allclose(getattr(fast, table)[name], value, atol=1e-14, rtol=0.0), name
+    one = robot.kinematics(base[:5], quat[:1], joints[:1])
+    for k in range(5):
+        alone = robot.kinematics(base[k], quat[0], joints[0])
+        assert np.array_equal(one.feet()[k], alone.feet()[0])
 
 
 def _mujoco():

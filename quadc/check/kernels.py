@@ -13,6 +13,8 @@ scan in that order would.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numba import njit
 
@@ -311,6 +313,8 @@ def _equality_qp(
         else:
             matrix[base + q, r - na] = 1.0
             rhs[base + q] = ubx[r - na] if upper else lbx[r - na]
+        if not math.isfinite(rhs[base + q]):  # an infinite bound cannot be active
+            return False
     if not square:
         for j in range(nx):
             matrix[j, j] = h[j]
@@ -352,12 +356,13 @@ def solve_on_active_sets(
     ``min ½xᵀdiag(h)x + gᵀx`` s.t. ``lba <= a x <= uba`` and ``lbx <= x <= ubx``.
     ``codes[i]`` guesses its active constraints (rows of ``a``, then the variables' bounds;
     2 an equality, 1 an upper bound, -1 a lower, 0 inactive), held as equalities
-    (:func:`_equality_qp`). The answer is certified when every constraint holds within
-    ``primal_tol`` and every multiplier has its bound's sign within ``dual_tol``: the KKT
-    conditions then hold and, the QP being strictly convex, it is the unique optimum.
+    (:func:`_equality_qp`). The answer is certified when the Lagrangian's gradient vanishes
+    and every constraint holds within ``primal_tol``, and every multiplier has its bound's sign
+    within ``dual_tol``: the KKT conditions then hold and, for a strictly convex QP (``h > 0``;
+    the statics' strict layout), it is the unique optimum. NaN is never certified.
     Returns x (m, nx) and which samples are certified (m,).
     """
-    a, lba, uba, lbx, ubx = qp[0], qp[1], qp[2], qp[3], qp[4]
+    a, lba, uba, lbx, ubx, h, g = qp
     m, na, nx = rows.size, a.shape[1], a.shape[2]
     x_out = np.zeros((m, nx))
     certified = np.zeros(m, dtype=np.bool_)
@@ -375,8 +380,18 @@ def solve_on_active_sets(
         code = codes[i]
         if not _equality_qp(qp, s, code, delta, x, lam, work):
             continue
+        # Stationarity H x + g + Σ λ_r ∇c_r = 0, checked rather than trusted (a near-singular
+        # active set solves it only roughly); NaN fails every test below.
         good = True
+        for j in range(nx):
+            residual = h[j] * x[j] + g[j] + lam[na + j]
+            for r in range(na):
+                residual += lam[r] * a[s, r, j]
+            if not abs(residual) <= primal_tol:
+                good = False
         for r in range(na + nx):
+            if not good:
+                break
             if r < na:
                 value = 0.0
                 for j in range(nx):
@@ -384,12 +399,10 @@ def solve_on_active_sets(
                 lo, hi = lba[s, r], uba[s, r]
             else:
                 value, lo, hi = x[r - na], lbx[r - na], ubx[r - na]
-            wrong_sign = (code[r] == 1 and lam[r] < -dual_tol) or (
-                code[r] == -1 and lam[r] > dual_tol
+            right_sign = (code[r] != 1 or lam[r] >= -dual_tol) and (
+                code[r] != -1 or lam[r] <= dual_tol
             )
-            if wrong_sign or value > hi + primal_tol or value < lo - primal_tol:
-                good = False
-                break
+            good = right_sign and lo - primal_tol <= value <= hi + primal_tol
         x_out[i] = x
         certified[i] = good
     return x_out, certified
