@@ -121,6 +121,15 @@ def _chain_poses(
     return pos, rot, world_axes
 
 
+def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``np.cross`` of 3-vectors along the last axis, broadcast, with NumPy's own arithmetic
+    (so the same bits) but without its axis handling, which dominates for small arrays."""
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
+
+
 def _apply(rotation: np.ndarray, vector: np.ndarray) -> np.ndarray:
     """``rotation @ vector`` for a stack of rotations (N, 3, 3) and one vector (3,): (N, 3)."""
     return np.einsum("nij,j->ni", rotation, vector)
@@ -604,7 +613,7 @@ class Robot:
             for j, (kind, name) in enumerate(
                 zip(LINK_KINDS[:3], self.legs[leg].joints, strict=True)
             ):
-                out[:, i, :, j] = np.cross(kin.axes[name], foot - kin.positions[f"{leg}_{kind}"])
+                out[:, i, :, j] = cross(kin.axes[name], foot - kin.positions[f"{leg}_{kind}"])
         return out
 
     def wheel_contacts(self, kin: Kinematics) -> np.ndarray:

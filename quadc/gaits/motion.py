@@ -23,7 +23,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from quadc.ik import solve_legs
-from quadc.robot import LEGS, Robot, pitch_quat, quat_to_matrix
+from quadc.robot import LEGS, Robot, cross, pitch_quat, quat_to_matrix
 
 
 @dataclass(frozen=True)
@@ -278,15 +278,15 @@ class BodyMove(Piece):
         feet[0] = self.start.feet
         normal = self.normal_at(feet[0, :, 0])
         for k, step in enumerate(steps, start=1):
-            guess = feet[k - 1] + rolling * np.cross(step, normal)
+            guess = feet[k - 1] + rolling * cross(step, normal)
             after = self.normal_at(guess[:, 0])
-            feet[k] = feet[k - 1] + rolling * np.cross(step, 0.5 * (normal + after))
+            feet[k] = feet[k - 1] + rolling * cross(step, 0.5 * (normal + after))
             normal = self.normal_at(feet[k, :, 0])
         return feet
 
     def _rolled(self, robot: Robot, turn: np.ndarray) -> np.ndarray:
         rolling = self.start.contacts.astype(float)[None, :, None] * robot.foot_radius
-        return self.start.feet + rolling * np.cross(turn, self.normals[None])
+        return self.start.feet + rolling * cross(turn, self.normals[None])
 
     def _solve(self, robot: Robot, sigma: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Rolled foot centres (M, 4, 3) and joints (M, 12) along the move: the turns of
