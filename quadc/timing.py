@@ -26,9 +26,11 @@ before and after the table sees no jump.
 from __future__ import annotations
 
 import itertools
+import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from quadc.gaits.motion import PathPoints, Piece
 from quadc.robot import Robot
@@ -144,42 +146,42 @@ def time_piece(robot: Robot, piece: Piece, joint_accel: float, scale: float = 1.
     # velocity limit curve a_k - |q_k''| x >= 4 % of a_k, so a coordinate with a tiny slope
     # never binds.
     moving = a1 >= 1e-3 * a1.max(axis=1, keepdims=True)
-    terms = [
-        (tuple((accel[m] / a1[i, m]).tolist()), tuple((a2[i, m] / a1[i, m]).tolist()))
-        for i, m in enumerate(moving)
-    ]
+    x = _passes(x_max, accel / a1, a2 / a1, moving, np.diff(arc))
     step = np.diff(arc)
-    x = _passes(x_max.tolist(), terms, step.tolist())
     v = np.sqrt(x)
     dt = 2.0 * step / np.maximum(v[1:] + v[:-1], 1e-12)
     times = np.concatenate([[0.0], np.cumsum(dt)])
     return TimedPiece(piece, sigma, arc, times, v, float(times[-1]))
 
 
+@njit(cache=True)
 def _passes(
-    x_max: list[float],
-    terms: list[tuple[tuple[float, ...], tuple[float, ...]]],
-    step: list[float],
+    x_max: np.ndarray, a: np.ndarray, b: np.ndarray, moving: np.ndarray, step: np.ndarray
 ) -> np.ndarray:
     """Forward (accelerate) and backward (brake) passes over the grid, rest at both ends.
 
     x = λ̇² at the grid points; between points the path acceleration u is constant, so
-    x₊ = x + 2 u Δλ, with |u| <= min_k (A_k - B_k x) at the point (see :func:`time_piece`).
+    x₊ = x + 2 u Δλ, with |u| <= min_k (A_k - B_k x) over the ``moving`` coordinates at the
+    point (A = ``a``, B = ``b``, (M, K); see :func:`time_piece`). Compiled: a loop over the
+    grid, which NumPy cannot vectorise.
     """
 
     def room(i: int, x: float) -> float:
-        a, b = terms[i]
-        return max(min(ak - bk * x for ak, bk in zip(a, b, strict=True)), 0.0)
+        least = math.inf
+        for k in range(a.shape[1]):
+            if moving[i, k]:
+                least = min(least, a[i, k] - b[i, k] * x)
+        return max(least, 0.0)
 
-    n = len(x_max)
-    x = [0.0] * n
+    n = x_max.size
+    x = np.zeros(n)
     for i in range(n - 1):
         x[i + 1] = min(x_max[i + 1], x[i] + 2.0 * step[i] * room(i, x[i]))
     x[-1] = 0.0
     for i in range(n - 2, -1, -1):
         x[i] = min(x[i], x[i + 1] + 2.0 * step[i] * room(i + 1, x[i + 1]))
     x[0] = 0.0
-    return np.array(x)
+    return x
 
 
 @dataclass(frozen=True)
