@@ -184,18 +184,24 @@ def _axis_rotation(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
 
 def quat_to_matrix(quat_xyzw: np.ndarray) -> np.ndarray:
     """Rotation matrices (N, 3, 3) of unit quaternions (N, 4) in x, y, z, w order."""
-    q = np.asarray(quat_xyzw, dtype=float)
-    x, y, z, w = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
+    q = np.ascontiguousarray(np.asarray(quat_xyzw, dtype=float).reshape(-1, 4))
+    return _quat_to_matrix(q)
+
+
+@njit(cache=True)
+def _quat_to_matrix(q: np.ndarray) -> np.ndarray:
     r = np.empty((q.shape[0], 3, 3))
-    r[:, 0, 0] = 1 - 2 * (y * y + z * z)
-    r[:, 0, 1] = 2 * (x * y - z * w)
-    r[:, 0, 2] = 2 * (x * z + y * w)
-    r[:, 1, 0] = 2 * (x * y + z * w)
-    r[:, 1, 1] = 1 - 2 * (x * x + z * z)
-    r[:, 1, 2] = 2 * (y * z - x * w)
-    r[:, 2, 0] = 2 * (x * z - y * w)
-    r[:, 2, 1] = 2 * (y * z + x * w)
-    r[:, 2, 2] = 1 - 2 * (x * x + y * y)
+    for k in range(q.shape[0]):
+        x, y, z, w = q[k, 0], q[k, 1], q[k, 2], q[k, 3]
+        r[k, 0, 0] = 1 - 2 * (y * y + z * z)
+        r[k, 0, 1] = 2 * (x * y - z * w)
+        r[k, 0, 2] = 2 * (x * z + y * w)
+        r[k, 1, 0] = 2 * (x * y + z * w)
+        r[k, 1, 1] = 1 - 2 * (x * x + z * z)
+        r[k, 1, 2] = 2 * (y * z - x * w)
+        r[k, 2, 0] = 2 * (x * z - y * w)
+        r[k, 2, 1] = 2 * (y * z + x * w)
+        r[k, 2, 2] = 1 - 2 * (x * x + y * y)
     return r
 
 

@@ -33,6 +33,7 @@ from functools import cached_property
 from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
+from numba import njit
 
 from quadc.mission import Doorsill, Flat, Gap, Sand, Segment, Slope, Stairs, Stones
 
@@ -219,6 +220,24 @@ def _lay_stones(placed: PlacedSegment, seg: Stones) -> _StoneField:
     )
 
 
+@njit(cache=True, error_model="numpy")  # x / 0 is inf, as in NumPy
+def _interpolate(
+    idx: np.ndarray, x: np.ndarray, a: np.ndarray, b: np.ndarray, x0: np.ndarray, x1: np.ndarray
+) -> np.ndarray:
+    """Piece ``idx[k]``'s value at ``x[k]``: from ``a`` at its ``x0`` to ``b`` at its ``x1``,
+    linear (a level piece exactly ``a``); NaN at NaN. Compiled: the planner asks for a few
+    points at a time, thousands of times."""
+    out = np.empty(x.size)
+    for k in range(x.size):
+        i = idx[k]
+        if math.isnan(x[k]):
+            out[k] = math.nan
+            continue
+        u = (x[k] - x0[i]) / (x1[i] - x0[i]) if a[i] != b[i] else 0.0
+        out[k] = a[i] * (1.0 - u) + b[i] * u
+    return out
+
+
 def _out(values: np.ndarray) -> np.ndarray:
     """Arrays as they are; a 0-d result as a numpy scalar."""
     return values[()] if isinstance(values, np.ndarray) else values
@@ -330,16 +349,21 @@ class Terrain:
 
     def _index(self, x: np.ndarray, side: str = "right") -> np.ndarray:
         idx = np.searchsorted(self._x0, x, side=side) - 1  # type: ignore[call-overload]
-        return np.clip(idx, 0, self._x0.size - 1)
+        return np.minimum(np.maximum(idx, 0), self._x0.size - 1)
 
     def _linear(
         self, idx: np.ndarray, x: np.ndarray, ends: tuple[np.ndarray, np.ndarray]
     ) -> np.ndarray:
-        a, b = ends[0][idx], ends[1][idx]
-        x0, x1 = self._x0[idx], self._x1[idx]
-        with np.errstate(invalid="ignore", divide="ignore"):
-            u = np.where(a != b, (x - x0) / (x1 - x0), 0.0)
-        return np.where(np.isnan(x), np.nan, a * (1.0 - u) + b * u)
+        x = np.asarray(x, dtype=float)
+        flat = _interpolate(
+            np.ascontiguousarray(idx, dtype=np.int64).ravel(),
+            np.ascontiguousarray(x).ravel(),
+            ends[0],
+            ends[1],
+            self._x0,
+            self._x1,
+        )
+        return flat.reshape(x.shape)
 
     def _categorical_index(self, x: np.typing.ArrayLike) -> np.ndarray:
         x = np.asarray(x, dtype=float)
