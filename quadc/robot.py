@@ -62,27 +62,19 @@ def _chain_poses(
     The base turns by the quaternions ``quat`` (N, 4), x, y, z, w (as :func:`quat_to_matrix`).
 
     ``offsets`` (4, 4, 3): per leg the HAA joint in the base, HFE in the hip, KFE in the
-    thigh and the foot in the shank; ``wheels`` (4, 3) in the base; ``axes`` (12, 2): each
-    joint's coordinate axis (0, 1, 2) and its sign. Returns positions (21, N, 3) — the base,
-    then per leg its wheel, hip, thigh, shank and foot —, rotations (13, N, 3, 3) — the base,
-    then per leg its hip, thigh and shank — and the joints' world axes (12, N, 3).
+    thigh and the foot in the shank; ``wheels`` (4, 3) in the base; ``axes`` (12,): each
+    joint's coordinate axis, 0, 1 or 2 (positive: the model accepts no other). Returns
+    positions (21, N, 3) — the base, then per leg its wheel, hip, thigh, shank and foot —,
+    rotations (13, N, 3, 3) — the base, then per leg its hip, thigh and shank — and the
+    joints' world axes (12, N, 3).
     """
     n = base.shape[0]
     pos = np.empty((21, n, 3))
     rot = np.empty((13, n, 3, 3))
     world_axes = np.empty((12, n, 3))
+    rot[0] = _quat_to_matrix(quat)
     for s in range(n):
-        x, y, z, w = quat[s, 0], quat[s, 1], quat[s, 2], quat[s, 3]
         rot_base = rot[0, s]
-        rot_base[0, 0] = 1 - 2 * (y * y + z * z)
-        rot_base[0, 1] = 2 * (x * y - z * w)
-        rot_base[0, 2] = 2 * (x * z + y * w)
-        rot_base[1, 0] = 2 * (x * y + z * w)
-        rot_base[1, 1] = 1 - 2 * (x * x + z * z)
-        rot_base[1, 2] = 2 * (y * z - x * w)
-        rot_base[2, 0] = 2 * (x * z - y * w)
-        rot_base[2, 1] = 2 * (y * z + x * w)
-        rot_base[2, 2] = 1 - 2 * (x * x + y * y)
         pos[0, s] = base[s]
         for leg in range(4):
             for r in range(3):
@@ -101,12 +93,12 @@ def _chain_poses(
                         + parent_r[r, 1] * offsets[leg, j, 1]
                         + parent_r[r, 2] * offsets[leg, j, 2]
                     )
-                k, sign = int(axes[joint, 0]), axes[joint, 1]
+                k = axes[joint]
                 c = math.cos(joints[s, joint])
-                sn = sign * math.sin(joints[s, joint])
+                sn = math.sin(joints[s, joint])
                 i, m = (k + 1) % 3, (k + 2) % 3
                 for r in range(3):
-                    world_axes[joint, s, r] = sign * parent_r[r, k]
+                    world_axes[joint, s, r] = parent_r[r, k]
                     rot[r_index, s, r, k] = parent_r[r, k]
                     rot[r_index, s, r, i] = c * parent_r[r, i] + sn * parent_r[r, m]
                     rot[r_index, s, r, m] = c * parent_r[r, m] - sn * parent_r[r, i]
@@ -133,53 +125,6 @@ def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 def _apply(rotation: np.ndarray, vector: np.ndarray) -> np.ndarray:
     """``rotation @ vector`` for a stack of rotations (N, 3, 3) and one vector (3,): (N, 3)."""
     return np.einsum("nij,j->ni", rotation, vector)
-
-
-def _turned(parent: np.ndarray, axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
-    """``parent @ R(axis, angle)`` (N, 3, 3): frames turned about their own unit ``axis``.
-
-    About a coordinate axis (every joint of THU-QUAD II) two columns of ``parent`` mix by the
-    angle's cosine and sine, which is much faster than a stack of 3×3 products and the same.
-    """
-    unit = np.flatnonzero(np.abs(axis) == 1.0)
-    if not (unit.size == 1 and np.count_nonzero(axis) == 1):
-        return parent @ _axis_rotation(axis, angle)
-    k = int(unit[0])
-    c = np.cos(angle)[:, None]
-    s = float(axis[k]) * np.sin(angle)[:, None]
-    i, j = [(1, 2), (2, 0), (0, 1)][k]
-    out = np.empty(parent.shape[:1] + (3, 3))
-    out[:, :, k] = parent[:, :, k]
-    out[:, :, i] = c * parent[:, :, i] + s * parent[:, :, j]
-    out[:, :, j] = c * parent[:, :, j] - s * parent[:, :, i]
-    return out
-
-
-def _axis_rotation(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
-    """Rotation matrices (N, 3, 3) about a unit ``axis`` by ``angle`` (N,), Rodrigues.
-
-    Coordinate axes (every joint of THU-QUAD II) are filled in directly, which is several
-    times faster than the general formula and gives the same matrices.
-    """
-    unit = np.flatnonzero(np.abs(axis) == 1.0)
-    if unit.size == 1 and np.count_nonzero(axis) == 1:
-        k = int(unit[0])
-        sign = float(axis[k])
-        c = np.cos(angle)
-        s = sign * np.sin(angle)
-        out = np.zeros((angle.shape[0], 3, 3))
-        i, j = [(1, 2), (2, 0), (0, 1)][k]
-        out[:, k, k] = 1.0
-        out[:, i, i] = c
-        out[:, j, j] = c
-        out[:, i, j] = -s
-        out[:, j, i] = s
-        return out
-    x, y, z = axis
-    skew = np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
-    s = np.sin(angle)[:, None, None]
-    c = np.cos(angle)[:, None, None]
-    return np.eye(3) + s * skew + (1.0 - c) * (skew @ skew)
 
 
 def quat_to_matrix(quat_xyzw: np.ndarray) -> np.ndarray:
@@ -479,11 +424,8 @@ class Robot:
     def kinematics(
         self, base_in_world: np.ndarray, quat_base_to_world: np.ndarray, joints: np.ndarray
     ) -> Kinematics:
-        """Poses of every link for N samples (see :class:`Kinematics`).
-
-        Compiled along the legs (:func:`_chain_poses`) when every joint turns about a
-        coordinate axis, as THU-QUAD II's do; otherwise in NumPy.
-        """
+        """Poses of every link for N samples (see :class:`Kinematics`), compiled along the legs
+        (:func:`_chain_poses`)."""
         base = np.atleast_2d(np.asarray(base_in_world, dtype=float))
         quat = np.atleast_2d(np.asarray(quat_base_to_world, dtype=float))
         joints = np.atleast_2d(np.asarray(joints, dtype=float))
@@ -491,14 +433,11 @@ class Robot:
         base = np.broadcast_to(base, (n, 3))
         quat = np.broadcast_to(quat, (n, 4))
         joints = np.broadcast_to(joints, (n, 12))
-        chain = self._chain
-        if chain is None:
-            return self._kinematics_numpy(base, quat_to_matrix(quat), joints)
         pos, rot, world_axes = _chain_poses(
             np.ascontiguousarray(base),
             np.ascontiguousarray(quat),
             np.ascontiguousarray(joints),
-            *chain,
+            *self._chain,
         )
         positions = {"base": pos[0]}
         rotations = {"base": rot[0]}
@@ -515,8 +454,8 @@ class Robot:
         return Kinematics(positions, rotations, axes)
 
     @cached_property
-    def _chain(self) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
-        """The legs as :func:`_chain_poses` takes them; None if a joint's axis is oblique."""
+    def _chain(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The legs as :func:`_chain_poses` takes them."""
         offsets = np.array(
             [
                 [g.hip_in_base, g.hfe_in_hip, g.kfe_in_thigh, g.foot_in_shank]
@@ -524,54 +463,17 @@ class Robot:
             ],
             dtype=float,
         )
-        axes = np.zeros((12, 2))
-        for i, leg in enumerate(LEGS):
-            for j, name in enumerate(self.legs[leg].joints):
-                axis = self._axes[name]
-                unit = np.flatnonzero(np.abs(axis) == 1.0)
-                if unit.size != 1 or np.count_nonzero(axis) != 1:
-                    return None
-                axes[3 * i + j] = (unit[0], axis[unit[0]])
+        axes = np.array(
+            [int(np.argmax(self._axes[name])) for leg in LEGS for name in self.legs[leg].joints]
+        )
         return offsets, np.ascontiguousarray(self.wheel_in_base, dtype=float), axes
 
-    def _kinematics_numpy(
-        self, base: np.ndarray, rot_base: np.ndarray, joints: np.ndarray
-    ) -> Kinematics:
-        """:meth:`kinematics` for joints about any axes."""
-        positions = {"base": base}
-        rotations = {"base": rot_base}
-        axes = {}
-        for i, leg in enumerate(LEGS):
-            geo = self.legs[leg]
-            wheel = base + _apply(rot_base, self.wheel_in_base[i])
-            positions[f"{leg}_WHEEL"] = wheel
-            rotations[f"{leg}_WHEEL"] = rot_base
-            parent_p, parent_r = base, rot_base
-            offsets = (geo.hip_in_base, geo.hfe_in_hip, geo.kfe_in_thigh)
-            for j, (kind, offset) in enumerate(zip(LINK_KINDS[:3], offsets, strict=True)):
-                name = geo.joints[j]
-                p = parent_p + _apply(parent_r, offset)
-                axis_local = self._axes[name]
-                r = _turned(parent_r, axis_local, joints[:, 3 * i + j])
-                axes[name] = _apply(parent_r, axis_local)
-                positions[f"{leg}_{kind}"] = p
-                rotations[f"{leg}_{kind}"] = r
-                parent_p, parent_r = p, r
-            positions[f"{leg}_FOOT"] = parent_p + _apply(parent_r, geo.foot_in_shank)
-            rotations[f"{leg}_FOOT"] = parent_r
-        return Kinematics(positions, rotations, axes)
-
     def shank_rotations(self, quat_base_to_world: np.ndarray, joints: np.ndarray) -> np.ndarray:
-        """World orientation of each leg's shank (and foot) (N, 4, 3, 3), without positions."""
-        rot_base = quat_to_matrix(np.atleast_2d(quat_base_to_world))
-        joints = np.atleast_2d(np.asarray(joints, dtype=float))
-        out = np.empty((joints.shape[0], 4, 3, 3))
-        for i, leg in enumerate(LEGS):
-            r = rot_base
-            for j, name in enumerate(self.legs[leg].joints):
-                r = _turned(r, self._axes[name], joints[:, 3 * i + j])
-            out[:, i] = r
-        return out
+        """World orientation of each leg's shank (and foot) (N, 4, 3, 3)."""
+        quat = np.ascontiguousarray(np.atleast_2d(quat_base_to_world), dtype=float)
+        joints = np.ascontiguousarray(np.atleast_2d(joints), dtype=float)
+        _, rot, _ = _chain_poses(np.zeros((quat.shape[0], 3)), quat, joints, *self._chain)
+        return np.stack([rot[3 + 3 * i] for i in range(4)], axis=1)
 
     def com(self, kin: Kinematics) -> np.ndarray:
         """Centre of mass (N, 3) of the whole robot [m]."""

@@ -146,8 +146,8 @@ def time_piece(robot: Robot, piece: Piece, joint_accel: float, scale: float = 1.
     # velocity limit curve a_k - |q_k''| x >= 4 % of a_k, so a coordinate with a tiny slope
     # never binds.
     moving = a1 >= 1e-3 * a1.max(axis=1, keepdims=True)
-    x = _passes(x_max, accel / a1, a2 / a1, moving, np.diff(arc))
     step = np.diff(arc)
+    x = _passes(x_max, accel / a1, a2 / a1, moving, step)
     v = np.sqrt(x)
     dt = 2.0 * step / np.maximum(v[1:] + v[:-1], 1e-12)
     times = np.concatenate([[0.0], np.cumsum(dt)])

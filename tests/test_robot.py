@@ -60,18 +60,49 @@ def test_vectorised_kinematics_equal_pinocchio(robot):
             assert np.allclose(full[:3, robot.v_index[3 * i : 3 * i + 3]], jac[n, i], atol=1e-12)
 
 
-def test_compiled_kinematics_equal_the_numpy_chain(robot):
-    """Link poses run compiled along the legs (robot._chain_poses); the NumPy chain gives the
-    same poses, and one row of a base, a quaternion or joints stands for every sample."""
-    from quadc.robot import quat_to_matrix
+def _numpy_chain(robot: Robot, base, quat, joints):
+    """Link poses down each leg in NumPy, each joint turned by Rodrigues' formula: the oracle
+    of the compiled chain (positions, rotations and joint axes by link and joint name)."""
+    from quadc.robot import LINK_KINDS, quat_to_matrix
 
+    def turned(frames, axis, angle):
+        skew = np.array(
+            [[0.0, -axis[2], axis[1]], [axis[2], 0.0, -axis[0]], [-axis[1], axis[0], 0.0]]
+        )
+        s, c = np.sin(angle)[:, None, None], np.cos(angle)[:, None, None]
+        return frames @ (np.eye(3) + s * skew + (1.0 - c) * (skew @ skew))
+
+    rot_base = quat_to_matrix(quat)
+    positions, rotations, axes = {"base": base}, {"base": rot_base}, {}
+    for i, leg in enumerate(LEGS):
+        geo = robot.legs[leg]
+        positions[f"{leg}_WHEEL"] = base + rot_base @ robot.wheel_in_base[i]
+        rotations[f"{leg}_WHEEL"] = rot_base
+        p, r = base, rot_base
+        offsets = (geo.hip_in_base, geo.hfe_in_hip, geo.kfe_in_thigh)
+        for j, (kind, offset) in enumerate(zip(LINK_KINDS[:3], offsets, strict=True)):
+            axis = robot._axes[geo.joints[j]]
+            p = p + r @ offset
+            axes[geo.joints[j]] = r @ axis
+            r = turned(r, axis, joints[:, 3 * i + j])
+            positions[f"{leg}_{kind}"], rotations[f"{leg}_{kind}"] = p, r
+        positions[f"{leg}_FOOT"] = p + r @ geo.foot_in_shank
+        rotations[f"{leg}_FOOT"] = r
+    return {"positions": positions, "rotations": rotations, "axes": axes}
+
+
+def test_compiled_kinematics_equal_the_numpy_chain(robot):
+    """Link poses run compiled along the legs (robot._chain_poses); a NumPy chain with
+    Rodrigues' rotations gives the same poses, the shanks' rotations alone are the same, and
+    one row of a base, a quaternion or joints stands for every sample."""
     base, quat, joints = _random_states(robot, 200, 2)
     fast = robot.kinematics(base, quat, joints)
-    slow = robot._kinematics_numpy(base, quat_to_matrix(quat), joints)
-    assert robot._chain is not None
-    for table in ("positions", "rotations", "axes"):
-        for name, value in getattr(slow, table).items():
+    for table, values in _numpy_chain(robot, base, quat, joints).items():
+        for name, value in values.items():
             assert np.allclose(getattr(fast, table)[name], value, atol=1e-14, rtol=0.0), name
+    shanks = robot.shank_rotations(quat, joints)
+    for i, leg in enumerate(LEGS):
+        assert np.array_equal(shanks[:, i], fast.rotations[f"{leg}_SHANK"])
     one = robot.kinematics(base[:5], quat[:1], joints[:1])
     for k in range(5):
         alone = robot.kinematics(base[k], quat[0], joints[0])

@@ -197,13 +197,6 @@ class _Terrain:
         return f"the {box.kind.replace('_', ' ')} of terrain.{box.segment} ({seg.type})"
 
 
-def _box_distance(local: np.ndarray, half: np.ndarray) -> np.ndarray:
-    """Signed distance of points (..., 3), in a box's frame, to the box of half sides ``half``."""
-    q = np.abs(local) - half
-    outside = np.sqrt(np.square(np.maximum(q, 0.0)).sum(axis=-1))
-    return outside + np.minimum(q.max(axis=-1), 0.0)
-
-
 def _segment_distance(p1: np.ndarray, q1: np.ndarray, p2: np.ndarray, q2: np.ndarray) -> np.ndarray:
     """Distance between segments p1–q1 and p2–q2 (m, 3), points allowed (Ericson, §5.1.9)."""
     d1, d2, r = q1 - p1, q2 - p2, p1 - p2

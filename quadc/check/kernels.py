@@ -37,6 +37,14 @@ def _box_signed_distance(
         q0 = abs(dx * rotation[0, 0] + dy * rotation[1, 0] + dz * rotation[2, 0]) - half[0]
         q1 = abs(dx * rotation[0, 1] + dy * rotation[1, 1] + dz * rotation[2, 1]) - half[1]
         q2 = abs(dx * rotation[0, 2] + dy * rotation[1, 2] + dz * rotation[2, 2]) - half[2]
+    return _beyond_faces(q0, q1, q2)
+
+
+@njit(cache=True)
+def _beyond_faces(q0: float, q1: float, q2: float) -> float:
+    """Signed distance to a box from how far a point lies beyond its three face pairs
+    (``|local| - half`` per axis): outside, the length of the positive parts; inside, the
+    largest (nearest face) part, negative."""
     o0, o1, o2 = max(q0, 0.0), max(q1, 0.0), max(q2, 0.0)
     return np.sqrt(o0 * o0 + o1 * o1 + o2 * o2) + min(max(q0, max(q1, q2)), 0.0)
 
@@ -128,9 +136,8 @@ def aabb_gaps(lo: np.ndarray, hi: np.ndarray, i: int, j: int, rows: np.ndarray) 
 
 @njit(cache=True)
 def _point_box(p: np.ndarray, half: np.ndarray) -> float:
-    q0, q1, q2 = abs(p[0]) - half[0], abs(p[1]) - half[1], abs(p[2]) - half[2]
-    o0, o1, o2 = max(q0, 0.0), max(q1, 0.0), max(q2, 0.0)
-    return np.sqrt(o0 * o0 + o1 * o1 + o2 * o2) + min(max(q0, max(q1, q2)), 0.0)
+    """Signed distance of a point p (3,), in a box's frame, to the box of half sides ``half``."""
+    return _beyond_faces(abs(p[0]) - half[0], abs(p[1]) - half[1], abs(p[2]) - half[2])
 
 
 @njit(cache=True)
@@ -409,6 +416,19 @@ def solve_on_active_sets(
 
 
 @njit(cache=True)
+def _placed(origin: np.ndarray, rotation: np.ndarray, point: np.ndarray) -> tuple:
+    """``origin + rotation @ point`` for one point (3,): its world x, y, z."""
+    x = origin[0] + rotation[0, 0] * point[0] + rotation[0, 1] * point[1]
+    y = origin[1] + rotation[1, 0] * point[0] + rotation[1, 1] * point[1]
+    z = origin[2] + rotation[2, 0] * point[0] + rotation[2, 1] * point[1]
+    return (
+        x + rotation[0, 2] * point[2],
+        y + rotation[1, 2] * point[2],
+        z + rotation[2, 2] * point[2],
+    )
+
+
+@njit(cache=True)
 def covers_to_boxes(
     origins: np.ndarray,
     rotations: np.ndarray,
@@ -428,14 +448,8 @@ def covers_to_boxes(
     best = np.full(m, np.inf)
     window = np.empty(x_lo.size, dtype=np.int64)
     for i in range(m):
-        rot = rotations[i]
         for c in range(k):
-            px = origins[i, 0] + rot[0, 0] * cover[c, 0] + rot[0, 1] * cover[c, 1]
-            px += rot[0, 2] * cover[c, 2]
-            py = origins[i, 1] + rot[1, 0] * cover[c, 0] + rot[1, 1] * cover[c, 1]
-            py += rot[1, 2] * cover[c, 2]
-            pz = origins[i, 2] + rot[2, 0] * cover[c, 0] + rot[2, 1] * cover[c, 1]
-            pz += rot[2, 2] * cover[c, 2]
+            px, py, pz = _placed(origins[i], rotations[i], cover[c])
             for w in range(_window(px, reach + radius, x_lo, x_hi, widest, window)):
                 b = window[w]
                 d = _box_signed_distance(px, py, pz, center[b], rotation[b], half[b], aligned[b])
@@ -459,18 +473,11 @@ def covers_to_placed_box(
     m, k = origins.shape[0], cover.shape[0]
     best = np.full(m, np.inf)
     for i in range(m):
-        rot, box_rot = rotations[i], box_rotations[i]
+        box_at, box_rot = box_origins[i], box_rotations[i]
         for c in range(k):
-            world = np.empty(3)
-            for r in range(3):
-                world[r] = origins[i, r] - box_origins[i, r]
-                for q in range(3):
-                    world[r] += rot[r, q] * cover[c, q]
-            local = np.empty(3)
-            for q in range(3):
-                local[q] = box_rot[0, q] * world[0] + box_rot[1, q] * world[1]
-                local[q] += box_rot[2, q] * world[2]
-            best[i] = min(best[i], _point_box(local, half) - radius)
+            px, py, pz = _placed(origins[i], rotations[i], cover[c])
+            d = _box_signed_distance(px, py, pz, box_at, box_rot, half, False)
+            best[i] = min(best[i], d - radius)
     return best
 
 
