@@ -16,14 +16,27 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from mcap.reader import make_reader
-from mcap.writer import CompressionType, Writer
+from mcap.writer import CompressionType, IndexType, Writer
 from mcap_ros2.decoder import DecoderFactory
 from rosbags.highlevel import AnyReader
 from rosbags.interfaces import ConnectionExtRosbag2, QosDurability
 
 from quadc.exceptions import OutputExistsError, TableError
 from quadc.io.csv import csv_bytes, parse_csv
-from quadc.io.mcap import EPOCH_NS, mcap_bytes, parse_mcap, read_mcap, write_mcap
+from quadc.io.mcap import (
+    EPOCH_NS,
+    _CdrWriter,
+    _state_json,
+    _state_texts,
+    _string_message,
+    _string_messages,
+    _trajectory_message,
+    mcap_bytes,
+    parse_mcap,
+    read_mcap,
+    write_mcap,
+)
+from quadc.io.mcap_file import McapFile
 from quadc.robot import JOINT_NAMES, LEGS, Robot, quat_to_matrix
 from quadc.trajectory import Trajectory
 from tests.tables import body_shift_table, packaged_robot, trajectories
@@ -104,6 +117,78 @@ def test_refuses_another_robot(table: Trajectory, robot: Robot) -> None:
     other = table.with_meta(urdf_sha256="f" * 64)
     with pytest.raises(TableError, match="--robot"):
         mcap_bytes(other, robot)
+
+
+# ---- the bulk writer against mcap's Writer ------------------------------------------------
+@pytest.mark.parametrize("chunk_size", [1, 700, 5000, 1024 * 1024])
+def test_bulk_writer_writes_the_bytes_of_mcaps_writer(chunk_size: int) -> None:
+    """Same calls, same file: chunks closing after the message that takes them past their
+    size (not at it; the schema records alone, with chunk_size 1), times out of order, counts
+    across batches."""
+    rng = np.random.default_rng(chunk_size)
+    batches = []
+    for n in (5, 300):
+        channels = rng.integers(1, 4, n).tolist()
+        times = (EPOCH_NS + rng.integers(0, 10**9, n)).tolist()
+        data = [rng.bytes(int(rng.integers(0, 90))) for _ in range(n)]
+        sequences = rng.integers(0, 2**32, n).tolist()
+        batches.append((channels, times, data, sequences))
+    # Records of 100 bytes: chunks of 700 and 5000 bytes fill exactly, and must not close yet.
+    batches.append(([2] * 120, [EPOCH_NS + k for k in range(120)], [bytes(69)] * 120, [0] * 120))
+    schemas = [("a/msg/A", b"int32 x\n"), ("b/msg/B", b"string s\n" * 50)]
+    channels = [("/one", 1, {"k": "v"}), ("/two", 2, {}), ("/three", 1, {"q": "os"})]
+    meta = {"mission": "m", "rate_hz": "100"}
+
+    out = io.BytesIO()
+    writer = Writer(
+        out,
+        chunk_size=chunk_size,
+        compression=CompressionType.ZSTD,
+        index_types=IndexType.ALL,
+        repeat_channels=True,
+        repeat_schemas=True,
+        use_chunking=True,
+        use_statistics=True,
+        use_summary_offsets=True,
+        enable_crcs=True,
+    )
+    writer.start(profile="ros2", library="lib")
+    bulk = McapFile(profile="ros2", library="lib", chunk_size=chunk_size)
+    for name, text in schemas:
+        assert writer.register_schema(name, "ros2msg", text) == bulk.schema(name, "ros2msg", text)
+    for topic, schema, metadata in channels:
+        assert writer.register_channel(topic, "cdr", schema, metadata) == bulk.channel(
+            topic, "cdr", schema, metadata
+        )
+    writer.add_metadata("quadc", meta)
+    bulk.metadata("quadc", meta)
+    for batch in batches:
+        for channel, ns, payload, sequence in zip(*batch, strict=True):
+            writer.add_message(channel, ns, payload, ns, sequence)
+        bulk.messages(*batch)
+    writer.finish()
+    assert bulk.finish() == out.getvalue()
+
+
+@settings(max_examples=25)
+@given(trajectories())
+def test_batched_encodings_are_the_per_sample_ones(traj: Trajectory) -> None:
+    stamps = [stamp_ns(t) for t in traj.time.tolist()]
+    velocity = np.gradient(traj.joints, axis=0)
+    assert _state_texts(traj) == [_state_json(traj, k) for k in range(traj.n)]
+    assert _string_messages(["", "é", "abc"]) == [_string_message(t) for t in ("", "é", "abc")]
+    # The JointTrajectory point by point, as ROS 2 encodes it.
+    cdr = _CdrWriter()
+    cdr.header(0, "")
+    cdr.strings(JOINT_NAMES)
+    cdr.uint32(traj.n)
+    for k in range(traj.n):
+        cdr.float64_sequence(traj.joints[k])
+        cdr.float64_sequence(velocity[k])
+        cdr.float64_sequence(np.empty(0))
+        cdr.float64_sequence(np.empty(0))
+        cdr.stamp(stamps[k] - EPOCH_NS)
+    assert _trajectory_message(stamps, traj.joints, velocity) == cdr.bytes()
 
 
 # ---- the file as mcap + mcap_ros2 see it --------------------------------------------------

@@ -54,11 +54,12 @@ from typing import Any
 import numpy as np
 from mcap.records import Channel, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader
-from mcap.writer import LIBRARY_IDENTIFIER, CompressionType, IndexType, Writer
+from mcap.writer import LIBRARY_IDENTIFIER
 
 from quadc import __version__
 from quadc.exceptions import TableError
 from quadc.io.files import write_atomic
+from quadc.io.mcap_file import McapFile
 from quadc.robot import JOINT_NAMES, LEGS, Robot
 from quadc.trajectory import TableMeta, Trajectory
 
@@ -496,6 +497,93 @@ def _state_json(traj: Trajectory, k: int) -> str:
     )
 
 
+def _state_texts(traj: Trajectory) -> list[str]:
+    """The ``/quadc/state`` JSON of every sample: :func:`_state_json`'s text, built from one
+    template per distinct set of flags and labels with only the time formatted per sample."""
+    if not np.isfinite(traj.time).all():  # json refuses it, with its own message
+        return [_state_json(traj, k) for k in range(traj.n)]
+    flags = np.column_stack([traj.contacts, traj.body_contact]).astype(np.int64)
+    keys = list(
+        zip(
+            map(tuple, flags.tolist()),
+            traj.configuration.tolist(),
+            traj.gait.tolist(),
+            strict=True,
+        )
+    )
+    templates: dict[tuple, tuple[str, str]] = {}
+    for key in dict.fromkeys(keys):
+        (*contacts, body), configuration, gait = key
+        tail = json.dumps(
+            {
+                "contacts": contacts,
+                "body_contact": body,
+                "configuration": str(configuration),
+                "gait": str(gait),
+            },
+            separators=(",", ":"),
+        )
+        templates[key] = ('{"time":', "," + tail[1:])
+    return [
+        head + repr(t) + tail
+        for t, (head, tail) in zip(
+            traj.time.tolist(), map(templates.__getitem__, keys), strict=True
+        )
+    ]
+
+
+def _string_messages(texts: list[str]) -> list[bytes]:
+    """std_msgs/String messages of many texts: :func:`_string_message`'s bytes."""
+    out = []
+    for text in texts:
+        data = text.encode("utf-8")
+        out.append(b"\x00\x01\x00\x00" + struct.pack("<I", len(data) + 1) + data + b"\x00")
+    return out
+
+
+def _trajectory_message(stamps_ns: list[int], joints: np.ndarray, velocity: np.ndarray) -> bytes:
+    """The JointTrajectory of the table: header stamp 0, points at their sample times.
+
+    Every point after the first starts 8-byte aligned and so has one layout: it is encoded
+    once with zeros and the rows' floats and stamps are written into copies of it.
+    """
+    command = _CdrWriter()
+    command.header(0, "")
+    command.strings(JOINT_NAMES)
+    command.uint32(len(stamps_ns))
+
+    def point(cdr: _CdrWriter, k: int) -> None:
+        cdr.float64_sequence(joints[k])
+        cdr.float64_sequence(velocity[k])
+        cdr.float64_sequence(np.empty(0))
+        cdr.float64_sequence(np.empty(0))
+        cdr.stamp(stamps_ns[k] - EPOCH_NS)
+
+    if stamps_ns:
+        point(command, 0)
+    if len(stamps_ns) <= 1:
+        return command.bytes()
+    assert (len(command.buf) - 4) % 8 == 0  # a point is a multiple of 8 bytes past a 4-byte start
+    template = _CdrWriter()
+    template.uint32(len(JOINT_NAMES))
+    positions_at = template.here(8) - 4
+    template.float64s_fixed(np.zeros(len(JOINT_NAMES)))
+    template.uint32(len(JOINT_NAMES))
+    velocities_at = template.here(8) - 4
+    template.float64s_fixed(np.zeros(len(JOINT_NAMES)))
+    template.uint32(0)
+    template.uint32(0)
+    stamp_at = template.here(4) - 4
+    template.stamp(0)
+    layout = np.frombuffer(template.bytes()[4:], dtype=np.uint8)
+    rows = np.tile(layout, (len(stamps_ns) - 1, 1))
+    width = 8 * len(JOINT_NAMES)
+    rows[:, positions_at : positions_at + width] = _float_bytes(joints[1:])
+    rows[:, velocities_at : velocities_at + width] = _float_bytes(velocity[1:])
+    rows[:, stamp_at : stamp_at + 8] = _stamp_bytes(np.array(stamps_ns[1:]) - EPOCH_NS)
+    return command.bytes() + rows.tobytes()
+
+
 # --- writer --------------------------------------------------------------------------------
 def mcap_bytes(traj: Trajectory, robot: Robot) -> bytes:
     """The MCAP file of a table (see the module docstring for its content).
@@ -526,73 +614,54 @@ def mcap_bytes(traj: Trajectory, robot: Robot) -> bytes:
     command_velocity[-1] = 0.0
     odom_to_base = np.hstack([traj.base_position, traj.base_quat])
 
-    out = io.BytesIO()
-    writer = Writer(
-        out,
-        compression=CompressionType.ZSTD,
-        index_types=IndexType.ALL,
-        repeat_channels=True,
-        repeat_schemas=True,
-        use_chunking=True,
-        use_statistics=True,
-        use_summary_offsets=True,
-        enable_crcs=True,
-    )
-    writer.start(profile="ros2", library=f"quadc/{__version__} {LIBRARY_IDENTIFIER}")
+    file = McapFile(profile="ros2", library=f"quadc/{__version__} {LIBRARY_IDENTIFIER}")
     schema_ids: dict[str, int] = {}
     channel_ids: dict[str, int] = {}
     for topic, (type_name, latched) in _CHANNELS.items():
         if type_name not in schema_ids:
-            schema_ids[type_name] = writer.register_schema(
+            schema_ids[type_name] = file.schema(
                 name=type_name,
                 encoding="ros2msg",
                 data=full_definition(type_name).encode("utf-8"),
             )
-        channel_ids[topic] = writer.register_channel(
+        channel_ids[topic] = file.channel(
             topic=topic,
             message_encoding="cdr",
             schema_id=schema_ids[type_name],
             metadata={"offered_qos_profiles": QOS_TRANSIENT_LOCAL if latched else QOS_VOLATILE},
         )
-    writer.add_metadata(METADATA_NAME, traj.meta.fields())
-
-    def add(topic: str, ns: int, data: bytes, sequence: int = 0) -> None:
-        writer.add_message(
-            channel_id=channel_ids[topic],
-            log_time=ns,
-            publish_time=ns,
-            data=data,
-            sequence=sequence,
-        )
+    file.metadata(METADATA_NAME, traj.meta.fields())
 
     start = stamps[0]
-    add(TOPIC_ROBOT_DESCRIPTION, start, _string_message(robot.urdf_text))
     static = [(parent, child) for parent, child, _ in transforms.fixed]
     static_poses = np.stack([pose for _, _, pose in transforms.fixed])[None]
-    add(TOPIC_TF_STATIC, start, _tf_messages(np.array([start]), static, static_poses)[0])
-    command = _CdrWriter()
-    command.header(0, "")
-    command.strings(JOINT_NAMES)
-    command.uint32(traj.n)
-    for k in range(traj.n):
-        command.float64_sequence(traj.joints[k])
-        command.float64_sequence(command_velocity[k])
-        command.float64_sequence(np.empty(0))
-        command.float64_sequence(np.empty(0))
-        command.stamp(stamps[k] - EPOCH_NS)
-    add(TOPIC_JOINT_TRAJECTORY, start, command.bytes())
+    once = [
+        (TOPIC_ROBOT_DESCRIPTION, _string_message(robot.urdf_text)),
+        (TOPIC_TF_STATIC, _tf_messages(np.array([start]), static, static_poses)[0]),
+        (TOPIC_JOINT_TRAJECTORY, _trajectory_message(stamps, traj.joints, command_velocity)),
+    ]
+    file.messages(
+        [channel_ids[topic] for topic, _ in once],
+        [start] * len(once),
+        [data for _, data in once],
+        [0] * len(once),
+    )
 
     stamp_array = np.array(stamps, dtype=np.int64)
     joint_states = _joint_state_messages(stamp_array, traj.joints, velocity)
     frames = [(ODOM_FRAME, BASE_FRAME)] + [(p, c) for p, c, _ in transforms.moving]
     poses = np.stack([odom_to_base] + [pose for _, _, pose in transforms.moving], axis=1)
     tfs = _tf_messages(stamp_array, frames, poses)
-    for k, ns in enumerate(stamps):
-        add(TOPIC_JOINT_STATES, ns, joint_states[k], k)
-        add(TOPIC_TF, ns, tfs[k], k)
-        add(TOPIC_STATE, ns, _string_message(_state_json(traj, k)), k)
-    writer.finish()
-    return out.getvalue()
+    states = _string_messages(_state_texts(traj))
+    # Per sample: its joint state, its transforms, its state, in that order.
+    per_sample = (TOPIC_JOINT_STATES, TOPIC_TF, TOPIC_STATE)
+    file.messages(
+        [channel_ids[topic] for topic in per_sample] * traj.n,
+        [ns for ns in stamps for _ in per_sample],
+        [m for row in zip(joint_states, tfs, states, strict=True) for m in row],
+        [k for k in range(traj.n) for _ in per_sample],
+    )
+    return file.finish()
 
 
 def write_mcap(traj: Trajectory, robot: Robot, path: str | Path, overwrite: bool = False) -> None:
