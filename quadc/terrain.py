@@ -220,6 +220,36 @@ def _lay_stones(placed: PlacedSegment, seg: Stones) -> _StoneField:
     )
 
 
+@njit(cache=True)
+def _find(x0: np.ndarray, v: float, right: bool) -> int:
+    """``np.searchsorted(x0, v, side) - 1`` clamped to the pieces: the piece holding v."""
+    lo, hi = 0, x0.size
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if x0[mid] < v or (right and x0[mid] == v):
+            lo = mid + 1
+        else:
+            hi = mid
+    return min(max(lo - 1, 0), x0.size - 1)
+
+
+@njit(cache=True, error_model="numpy")
+def _lookup(
+    x: np.ndarray, a: np.ndarray, b: np.ndarray, x0: np.ndarray, x1: np.ndarray, right: bool
+) -> np.ndarray:
+    """:func:`_interpolate` at the piece holding each x (the one starting at x when ``right``,
+    the one ending there otherwise); NaN at NaN."""
+    out = np.empty(x.size)
+    for k in range(x.size):
+        if math.isnan(x[k]):
+            out[k] = math.nan
+            continue
+        i = _find(x0, x[k], right)
+        u = (x[k] - x0[i]) / (x1[i] - x0[i]) if a[i] != b[i] else 0.0
+        out[k] = a[i] * (1.0 - u) + b[i] * u
+    return out
+
+
 @njit(cache=True, error_model="numpy")  # x / 0 is inf, as in NumPy
 def _interpolate(
     idx: np.ndarray, x: np.ndarray, a: np.ndarray, b: np.ndarray, x0: np.ndarray, x1: np.ndarray
@@ -365,6 +395,14 @@ class Terrain:
         )
         return flat.reshape(x.shape)
 
+    def _at(
+        self, x: np.ndarray, ends: tuple[np.ndarray, np.ndarray], side: str = "right"
+    ) -> np.ndarray:
+        """``_linear(_index(x, side), x, ends)`` in one compiled pass."""
+        x = np.asarray(x, dtype=float)
+        flat = _lookup(np.ascontiguousarray(x).ravel(), *ends, self._x0, self._x1, side == "right")
+        return flat.reshape(x.shape)
+
     def _categorical_index(self, x: np.typing.ArrayLike) -> np.ndarray:
         x = np.asarray(x, dtype=float)
         if np.isnan(x).any():
@@ -386,7 +424,7 @@ class Terrain:
             Heights [m], the shape of ``x``.
         """
         x = np.asarray(x, dtype=float)
-        return _out(self._linear(self._index(x), x, self._h))
+        return _out(self._at(x, self._h))
 
     def top(self, x: np.typing.ArrayLike) -> np.ndarray:
         """Highest terrain at x that a swinging foot must clear [m].
@@ -396,8 +434,8 @@ class Terrain:
         edge, the higher side.
         """
         x = np.asarray(x, dtype=float)
-        right = self._linear(self._index(x, "right"), x, self._t)
-        left = self._linear(self._index(x, "left"), x, self._t)
+        right = self._at(x, self._t, "right")
+        left = self._at(x, self._t, "left")
         return _out(np.maximum(right, left))
 
     def level(self, x: np.typing.ArrayLike) -> np.ndarray:
@@ -407,7 +445,7 @@ class Terrain:
         stand on (or sink into) the level they start at.
         """
         x = np.asarray(x, dtype=float)
-        return _out(self._linear(self._index(x), x, self._l))
+        return _out(self._at(x, self._l))
 
     def slope_angle(self, x: np.typing.ArrayLike) -> np.ndarray:
         """Inclination of the support surface at x [rad], positive uphill in +x."""

@@ -169,6 +169,24 @@ def test_nan_is_never_turned_into_a_number():
             query(x)
 
 
+@pytest.mark.parametrize("name", ["course", "sand_stones", "gap"])
+def test_compiled_lookup_is_searchsorted_then_interpolation(name):
+    """The one-pass lookup finds the same piece as np.searchsorted, at and between the
+    pieces' ends, on either side, and gives the same bits."""
+    t = Terrain.from_mission(load_mission(MISSIONS / f"{name}.yaml"))
+    ends = np.concatenate([t._x0, t._x1])
+    ends = ends[np.isfinite(ends)]
+    rng = np.random.default_rng(1)
+    x = np.concatenate(
+        [rng.uniform(-1.0, t.end_x + 1.0, 5000), ends, np.nextafter(ends, -np.inf)]
+    )
+    x = np.concatenate([x, [np.nan, -np.inf, np.inf]])
+    for values in (t._h, t._t, t._l):
+        for side in ("right", "left"):
+            expected = t._linear(t._index(x, side), x, values)
+            assert np.array_equal(t._at(x, values, side), expected, equal_nan=True)
+
+
 def test_levels_chain_segment_to_segment():
     t = Terrain.from_mission(load_mission(MISSIONS / "course.yaml"))
     for a, b in zip(t.placed, t.placed[1:], strict=False):

@@ -23,7 +23,7 @@ from quadc.gaits.balance import inset_point
 from quadc.gaits.motion import BodyMove, FeetMove, JointMove, Piece, Stance
 from quadc.geometry import convex_hull, polygon_margin
 from quadc.ik import solve_legs
-from quadc.robot import LEGS, Robot, pitch_quat, quat_to_matrix
+from quadc.robot import LEGS, Kinematics, Robot, pitch_quat, quat_to_matrix
 from quadc.terrain import Terrain
 
 #: Margin the planner keeps over the check threshold (stability) [m]: the quasi-static time
@@ -46,6 +46,8 @@ PLAN_TORQUE_FRACTION = 0.85
 PLAN_TORQUE_FRACTION_MAX = 0.95
 #: Samples of a piece at which balance and clearance are evaluated.
 _PROBE = np.linspace(0.0, 1.0, 17)
+#: Samples at which the legs' clearance of the terrain is measured along a piece.
+_CLEARANCE = np.linspace(0.0, 1.0, 25)
 #: Samples at which a piece is checked for reach and joint limits before it is accepted.
 _VALIDATE = np.linspace(0.0, 1.0, 65)
 
@@ -199,9 +201,7 @@ class GaitBuilder:
         meet a loose stone, only the case floor counts; over sand, its surface where the feet
         sink (and the walls' rims).
         """
-        sigma = np.linspace(0.0, 1.0, 25)
-        points = piece.evaluate(self.robot, sigma)
-        kin = self.robot.kinematics(points.base, pitch_quat(points.pitch), points.joints)
+        kin, _ = self._kinematics(piece, _CLEARANCE)
 
         def shank_surface(x: np.ndarray) -> np.ndarray:
             # Over a stones case only its floor: loose stones may touch the shank of a foot
@@ -213,37 +213,49 @@ class GaitBuilder:
                 self.terrain.top(x),
             )
 
-        worst = np.inf
         s = np.linspace(0.0, 1.0, 7)[None, :, None]
         shank_end = 1.0 - self.robot.foot_radius / self.robot.legs["LF"].shank
-        for leg in legs:
-            name = LEGS[leg]
-            hip = kin.positions[f"{name}_THIGH"]
-            knee = kin.positions[f"{name}_SHANK"]
-            foot = kin.positions[f"{name}_FOOT"]
-            thigh = hip[:, None] + s * (knee - hip)[:, None]
-            shank = knee[:, None] + s * shank_end * (foot - knee)[:, None]
-            for samples, radius, surface in (
-                (thigh, THIGH_RADIUS, self.terrain.top),
-                (shank, SHANK_RADIUS, shank_surface),
+        names = [LEGS[leg] for leg in legs]
+        if not names:
+            return np.inf
+        hip = np.concatenate([kin.positions[f"{name}_THIGH"] for name in names])
+        knee = np.concatenate([kin.positions[f"{name}_SHANK"] for name in names])
+        foot = np.concatenate([kin.positions[f"{name}_FOOT"] for name in names])
+        thigh = hip[:, None] + s * (knee - hip)[:, None]
+        shank = knee[:, None] + s * shank_end * (foot - knee)[:, None]
+        worst = np.inf
+        for samples, radius, surface in (
+            (thigh, THIGH_RADIUS, self.terrain.top),
+            (shank, SHANK_RADIUS, shank_surface),
+        ):
+            flat = samples.reshape(-1, 3)
+            # The highest terrain across the link's width: a wall beside it counts.
+            du = radius * np.array([-1.0, -0.5, 0.0, 0.5, 1.0])
+            under = surface((flat[:, 0][None, :] + du[:, None]).ravel())
+            under = under.reshape(du.size, -1).max(axis=0)
+            worst = min(worst, float((flat[:, 2] - radius - under).min()))
+        # The edges' corners against the link's cylinder in the x–z plane: beside a steep
+        # link, a wall's corner comes nearer than the samples straight below show.
+        corners = self._corners
+        if corners.size:
+            for a, b, radius in (
+                (hip, knee, THIGH_RADIUS),
+                (knee, knee + shank_end * (foot - knee), SHANK_RADIUS),
             ):
-                flat = samples.reshape(-1, 3)
-                # The highest terrain across the link's width: a wall beside it counts.
-                du = radius * np.array([-1.0, -0.5, 0.0, 0.5, 1.0])
-                under = surface((flat[:, 0][None, :] + du[:, None]).ravel())
-                under = under.reshape(du.size, -1).max(axis=0)
-                worst = min(worst, float((flat[:, 2] - radius - under).min()))
-            # The edges' corners against the link's cylinder in the x–z plane: beside a
-            # steep link, a wall's corner comes nearer than the samples straight below show.
-            corners = self._corners
-            if corners.size:
-                for a, b, radius in (
-                    (hip, knee, THIGH_RADIUS),
-                    (knee, knee + shank_end * (foot - knee), SHANK_RADIUS),
-                ):
-                    gap = _segment_point_distance(a[:, [0, 2]], b[:, [0, 2]], corners) - radius
-                    worst = min(worst, float(gap.min()))
+                gap = _segment_point_distance(a[:, [0, 2]], b[:, [0, 2]], corners) - radius
+                worst = min(worst, float(gap.min()))
         return worst
+
+    def _kinematics(self, piece: Piece, sigma: np.ndarray) -> tuple[Kinematics, np.ndarray]:
+        """Link poses and CoM (M, 3) along a piece at one of the planner's σ grids, kept on
+        the piece: balance, torque and clearance ask for the same ones."""
+        memo = piece.__dict__.setdefault("_kinematics", {})
+        key = (id(self.robot), sigma.tobytes())
+        if key not in memo:
+            points = piece.evaluate(self.robot, sigma)
+            kin = self.robot.kinematics(points.base, pitch_quat(points.pitch), points.joints)
+            memo[key] = kin, self.robot.com(kin)
+        return memo[key]
 
     @cached_property
     def _corners(self) -> np.ndarray:
@@ -252,10 +264,7 @@ class GaitBuilder:
 
     def com_along(self, piece: Piece, sigma: np.ndarray = _PROBE) -> np.ndarray:
         """CoM (M, 3) of the robot along a piece."""
-        points = piece.evaluate(self.robot, sigma)
-        quat = pitch_quat(points.pitch)
-        kin = self.robot.kinematics(points.base, quat, points.joints)
-        return self.robot.com(kin)
+        return self._kinematics(piece, sigma)[1]
 
     def balance_of(self, piece: Piece, support: np.ndarray) -> Balance:
         """Smallest margin of the CoM over the support polygon of ``support`` feet (4,)."""
@@ -278,11 +287,8 @@ class GaitBuilder:
         legs = np.flatnonzero(support)
         if legs.size != 3:
             return 0.0
-        points = piece.evaluate(self.robot, _PROBE)
-        quat = pitch_quat(points.pitch)
-        kin = self.robot.kinematics(points.base, quat, points.joints)
-        com = self.robot.com(kin)
-        normals = np.tile([0.0, 0.0, 1.0], (points.base.shape[0], 8, 1))
+        kin, com = self._kinematics(piece, _PROBE)
+        normals = np.tile([0.0, 0.0, 1.0], (_PROBE.size, 8, 1))
         contact = contact_points(self.robot, kin, normals)
         jac = contact_jacobians(self.robot, kin, contact)
         tri = contact[:, legs, :2]  # (M, 3, 2)
