@@ -219,8 +219,19 @@ def _transient_contact(first: Piece, second: Piece) -> bool:
     return bool((at & ~during).any())
 
 
-def sample(robot: Robot, timed: list[TimedPiece], rate_hz: int) -> Samples:
-    """Sample timed pieces at ``rate_hz``, with a rest hold at both ends."""
+def sample(
+    robot: Robot,
+    timed: list[TimedPiece],
+    rate_hz: int,
+    cache: dict[tuple[int, bytes], tuple[TimedPiece, PathPoints]] | None = None,
+) -> Samples:
+    """Sample timed pieces at ``rate_hz``, with a rest hold at both ends.
+
+    Args:
+        cache: path points of timed pieces at local times, kept between calls: a piece
+            sampled at the same times as in the call before is not evaluated again.
+    """
+    used: dict[tuple[int, bytes], tuple[TimedPiece, PathPoints]] = {}
     timed = [t for t in timed if t.duration > 0.0] or timed[:1]
     durations = np.array([t.duration for t in timed])
     # A contact made at the end of one piece and released by the next would exist for an
@@ -243,13 +254,19 @@ def sample(robot: Robot, timed: list[TimedPiece], rate_hz: int) -> Samples:
     body = np.empty(count, dtype=bool)
     configuration = np.empty(count, dtype=object)
     gait = np.empty(count, dtype=object)
+    # index is sorted: piece k's rows are one run.
+    bounds = np.searchsorted(index, np.arange(len(timed) + 1))
     for k, piece in enumerate(timed):
-        rows = np.flatnonzero(index == k)
-        if rows.size == 0:
+        rows = slice(int(bounds[k]), int(bounds[k + 1]))
+        if rows.start == rows.stop:
             continue
         local = time[rows] - starts[k]
-        sigma = piece.sigma_at(local)
-        points = piece.piece.evaluate(robot, sigma)
+        key = (id(piece), local.tobytes())
+        if cache is not None and key in cache:
+            points = cache[key][1]
+        else:
+            points = piece.piece.evaluate(robot, piece.sigma_at(local))
+        used[key] = piece, points  # the piece kept alive with it: its id stays its own
         base[rows] = points.base
         pitch[rows] = points.pitch
         joints[rows] = points.joints
@@ -268,6 +285,9 @@ def sample(robot: Robot, timed: list[TimedPiece], rate_hz: int) -> Samples:
     gait[first] = "stand"
     gait[last] = "stand"
     configuration[last] = timed[-1].piece.end.configuration
+    if cache is not None:
+        cache.clear()
+        cache.update(used)
     step = np.abs(np.diff(joints, axis=0)) / robot.velocity_limit
     bound = float(step.max(axis=1).sum())
     piece_index = np.where(first | last, -1, index)
@@ -314,7 +334,8 @@ def retime(
     """
     scales = [1.0] * len(timed)
     timed = list(timed)
-    samples = sample(robot, timed, rate_hz)
+    cache: dict[tuple[int, bytes], tuple[TimedPiece, PathPoints]] = {}
+    samples = sample(robot, timed, rate_hz, cache)
     for _ in range(rounds):
         bad = np.flatnonzero(limit_excess(samples, robot, joint_accel))
         if bad.size == 0:
@@ -329,7 +350,7 @@ def retime(
             timed[original] = time_piece(
                 robot, timed[original].piece, joint_accel, scales[original]
             )
-        samples = sample(robot, timed, rate_hz)
+        samples = sample(robot, timed, rate_hz, cache)
     return samples
 
 

@@ -177,9 +177,7 @@ def test_compiled_lookup_is_searchsorted_then_interpolation(name):
     ends = np.concatenate([t._x0, t._x1])
     ends = ends[np.isfinite(ends)]
     rng = np.random.default_rng(1)
-    x = np.concatenate(
-        [rng.uniform(-1.0, t.end_x + 1.0, 5000), ends, np.nextafter(ends, -np.inf)]
-    )
+    x = np.concatenate([rng.uniform(-1.0, t.end_x + 1.0, 5000), ends, np.nextafter(ends, -np.inf)])
     x = np.concatenate([x, [np.nan, -np.inf, np.inf]])
     for values in (t._h, t._t, t._l):
         for side in ("right", "left"):
