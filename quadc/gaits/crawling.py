@@ -26,7 +26,7 @@ import numpy as np
 
 from quadc.gaits.builder import GaitBuilder, GaitError
 from quadc.gaits.climbing import EDGE_MARGIN, choose_foothold
-from quadc.gaits.transitions import feet_in_the_air, resting_pose
+from quadc.gaits.transitions import feet_in_the_air, resting_pose, resting_poses
 from quadc.mission import Stones
 from quadc.robot import LEGS
 
@@ -72,15 +72,16 @@ def _lift_height(b: GaitBuilder, x0: float, x1: float) -> float:
 _REST_PITCH_BOUND = math.radians(30.0)
 
 
-def _wheel_intrusion(b: GaitBuilder, x: float) -> float:
-    """How far the resting wheels reach into the zones they must keep clear of edges [m].
+def _wheel_intrusion(b: GaitBuilder, x: np.ndarray) -> np.ndarray:
+    """How far the resting wheels reach into the zones they must keep clear of edges (N,) [m].
 
-    With the body's centre at x, each wheel's rim keeps :data:`WHEEL_EDGE_MARGIN_BEFORE` from
-    an edge it has not reached yet and :data:`WHEEL_EDGE_MARGIN_PAST` from one it has passed;
-    0 when every wheel is clear. The margin past an edge is the larger: a crawl lags its plan
-    (its feet slip back on stones), so a wheel lands behind where it was planned — further
-    from an edge ahead, but back towards, or onto, one just passed.
+    With the body's centre at x (N,), each wheel's rim keeps :data:`WHEEL_EDGE_MARGIN_BEFORE`
+    from an edge it has not reached yet and :data:`WHEEL_EDGE_MARGIN_PAST` from one it has
+    passed; 0 where every wheel is clear. The margin past an edge is the larger: a crawl lags
+    its plan (its feet slip back on stones), so a wheel lands behind where it was planned —
+    further from an edge ahead, but back towards, or onto, one just passed.
     """
+    x = np.asarray(x, dtype=float)
     r = b.robot.wheel_radius
     zones = [
         (e.x - r - WHEEL_EDGE_MARGIN_BEFORE, e.x + r + WHEEL_EDGE_MARGIN_PAST)
@@ -95,16 +96,23 @@ def _wheel_intrusion(b: GaitBuilder, x: float) -> float:
             + np.abs(wheels[:, 0]) * (1.0 - math.cos(_REST_PITCH_BOUND))
         )
     )
-    level = x + wheels[:, 0]
-    if not any(((level > lo - reach) & (level < hi + reach)).any() for lo, hi in zones):
-        return 0.0
-    _z, pitch = resting_pose(b, x)
-    worst = 0.0
+    level = x[:, None] + wheels[:, 0]
+    near = np.zeros(x.shape, dtype=bool)
+    for lo, hi in zones:
+        near |= ((level > lo - reach) & (level < hi + reach)).any(axis=1)
+    worst = np.zeros(x.shape)
+    if not near.any():
+        return worst
+    _z, pitch = resting_poses(b, x[near])
+    deepest = np.zeros(pitch.shape)
     for wx, _wy, wz in wheels:
-        centre = x + wx * math.cos(pitch) + wz * math.sin(pitch)
+        centre = x[near] + wx * np.cos(pitch) + wz * np.sin(pitch)
         for lo, hi in zones:
-            if lo < centre < hi:
-                worst = max(worst, min(centre - lo, hi - centre))
+            inside = (lo < centre) & (centre < hi)
+            deepest = np.where(
+                inside, np.maximum(deepest, np.minimum(centre - lo, hi - centre)), deepest
+            )
+    worst[near] = deepest
     return worst
 
 
@@ -140,7 +148,7 @@ def rest_positions(b: GaitBuilder, x0: float, goal_x: float, stride: float) -> l
     else:
         xs[-1] = goal_x
     last = xs.size - 1
-    intrusion = np.array([0.0] + [_wheel_intrusion(b, float(x)) ** 2 for x in xs[1:]])
+    intrusion = np.concatenate([[0.0], _wheel_intrusion(b, xs[1:]) ** 2])
     # Cost of the best way to each rest: (intrusion, deviation), compared in that order.
     bad = np.full(xs.size, np.inf)
     dev = np.full(xs.size, np.inf)

@@ -398,50 +398,60 @@ def feet_in_the_air(
     raise GaitError(where, "the feet cannot move through the air clear of the terrain")
 
 
-def _wheel_support(b: GaitBuilder, centre_x: float) -> float:
-    """Height of the lowest point of a wheel's rim resting over ``centre_x`` [m].
+def _wheel_support(b: GaitBuilder, centre_x: np.ndarray) -> np.ndarray:
+    """Heights (N,) of the lowest points of wheel rims resting over ``centre_x`` (N,) [m].
 
     The rim is a circle: over an edge it rests on the corner, higher the nearer the corner is
     to the wheel's centre, so the height varies continuously with the wheel's x.
     """
     r = b.robot.wheel_radius
     u = np.linspace(-r, r, 41)
-    ground = b.terrain.height(centre_x + u)
-    return float((ground + np.sqrt(np.maximum(r * r - u * u, 0.0)) - r).max())
+    ground = b.terrain.height(centre_x[:, None] + u)
+    return (ground + np.sqrt(np.maximum(r * r - u * u, 0.0)) - r).max(axis=1)
 
 
-def resting_pose(b: GaitBuilder, x: float) -> tuple[float, float]:
-    """Base height and pitch of the body resting on its wheels with its centre at x.
+def resting_poses(b: GaitBuilder, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Base heights and pitches (N,) of the body resting on its wheels with its centre at x.
 
     Each pair of wheels rests its rims on the ground under it (on a corner, over an edge),
     looked for where the wheels are once the body has pitched (a few centimetres from where
     they would be level): a fixed point, found by iterating to a micro-radian.
     """
+    x = np.asarray(x, dtype=float)
     wheels = b.robot.wheel_in_base
-    front = [k for k in range(4) if wheels[k, 0] > 0]
-    hind = [k for k in range(4) if wheels[k, 0] < 0]
+    front = next(k for k in range(4) if wheels[k, 0] > 0)
+    hind = next(k for k in range(4) if wheels[k, 0] < 0)
     drop = resting_height(b.robot)
-    span = float(wheels[front[0], 0] - wheels[hind[0], 0])
+    span = float(wheels[front, 0] - wheels[hind, 0])
 
-    def supports(pitch: float) -> tuple[float, float]:
-        def at(ks: list[int]) -> float:
-            wx, wz = wheels[ks[0], 0], wheels[ks[0], 2]
-            return _wheel_support(b, x + wx * math.cos(pitch) + wz * math.sin(pitch))
+    def supports(pitch: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        def at(k: int) -> np.ndarray:
+            wx, wz = wheels[k, 0], wheels[k, 2]
+            return _wheel_support(b, x + wx * np.cos(pitch) + wz * np.sin(pitch))
 
         return at(front), at(hind)
 
-    pitch = 0.0
+    pitch = np.zeros(x.shape)
+    going = np.ones(x.shape, dtype=bool)
     for _ in range(50):
         hf, hh = supports(pitch)
-        new = math.asin((hh - hf) / span)
-        if abs(new - pitch) < 1e-6:
+        new = np.arcsin((hh - hf) / span)
+        going &= np.abs(new - pitch) >= 1e-6
+        if not going.any():
             break
-        pitch = 0.5 * (pitch + new)  # damped: a wheel beside an edge moves as the body pitches
+        # Damped: a wheel beside an edge moves as the body pitches.
+        pitch = np.where(going, 0.5 * (pitch + new), pitch)
     hf, hh = supports(pitch)
     # The rims' lowest points are hf, hh: the wheels' centres are a radius above them, and the
     # base is the centres' offset, turned by the pitch, above those.
     r = b.robot.wheel_radius
-    return (hf + hh) / 2 + r + (drop - r) * math.cos(pitch), pitch
+    return (hf + hh) / 2 + r + (drop - r) * np.cos(pitch), pitch
+
+
+def resting_pose(b: GaitBuilder, x: float) -> tuple[float, float]:
+    """Base height and pitch of the body resting on its wheels with its centre at x."""
+    z, pitch = resting_poses(b, np.array([x]))
+    return float(z[0]), float(pitch[0])
 
 
 __all__ = [
@@ -452,6 +462,7 @@ __all__ = [
     "flip_pieces",
     "from_sprawling",
     "resting_pose",
+    "resting_poses",
     "switch_configuration",
     "switch_knees",
     "to_sprawling",
