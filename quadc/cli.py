@@ -492,9 +492,10 @@ def compile_command(
 
     from quadc.compiler import compile_mission
     from quadc.exceptions import InputError
-    from quadc.io.csv import write_csv
-    from quadc.io.files import refuse_existing
-    from quadc.io.mcap import write_mcap
+    from quadc.io.background import Encoding
+    from quadc.io.csv import csv_bytes
+    from quadc.io.files import refuse_existing, write_atomic
+    from quadc.io.mcap import mcap_bytes
     from quadc.mission import load_mission
 
     wanted = [f.strip().lower() for f in formats.split(",") if f.strip()]
@@ -509,18 +510,30 @@ def compile_command(
     targets = {fmt: folder / f"{mission.name}.{fmt}" for fmt in dict.fromkeys(wanted)}
     refuse_existing(targets.values(), overwrite)
     busy = err.status(f"compiling {mission.name}") if err.is_terminal else nullcontext()
-    with busy:
-        compiled = compile_mission(mission, rate_hz=rate)
-    print_plan(compiled)
-    if not compiled.report.ok:
-        print_violations(compiled.report, f"{mission.name}: the compiled table fails its check")
-        raise Failed(f"{mission.name}: the table is infeasible; nothing was written")
+    encoding: list[Encoding] = []
+
+    def encode(traj: Any, robot: Any) -> None:
+        # The files are encoded in another process while the table is checked.
+        encoders = {
+            "csv": lambda: csv_bytes(traj),
+            "mcap": lambda: mcap_bytes(traj, robot),
+        }
+        encoding.append(Encoding({fmt: encoders[fmt] for fmt in targets}))
+
+    try:
+        with busy:
+            compiled = compile_mission(mission, rate_hz=rate, on_table=encode)
+        print_plan(compiled)
+        if not compiled.report.ok:
+            print_violations(compiled.report, f"{mission.name}: the compiled table fails its check")
+            raise Failed(f"{mission.name}: the table is infeasible; nothing was written")
+        files = encoding[0].result()
+    finally:
+        if encoding:
+            encoding[0].cancel()
     folder.mkdir(parents=True, exist_ok=True)
     for fmt, path in targets.items():
-        if fmt == "csv":
-            write_csv(compiled.trajectory, path, overwrite=overwrite)
-        else:
-            write_mcap(compiled.trajectory, compiled.robot, path, overwrite=overwrite)
+        write_atomic(path, files[fmt], overwrite=overwrite)
         err.print(f"wrote {path}")
 
 

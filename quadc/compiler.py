@@ -8,6 +8,7 @@ the same checker as ``quadc check``. The caller decides what to do with a table 
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -164,8 +165,13 @@ def compile_mission(
     *,
     robot: Robot | None = None,
     rate_hz: int | None = None,
+    on_table: Callable[[Trajectory, Robot], object] | None = None,
 ) -> Compiled:
     """Compile a mission into a checked table.
+
+    Args:
+        on_table: called with the table and the robot once the table exists, before it is
+            checked (``quadc compile`` starts encoding its files there).
 
     Raises:
         MissionError: the mission file is malformed (exit 2).
@@ -200,6 +206,8 @@ def compile_mission(
         configuration=samples.configuration.astype(str),
         gait=samples.gait.astype(str),
     )
+    if on_table is not None:
+        on_table(trajectory, robot)
     report = run_checks(trajectory, terrain, robot, mission.limits)
     return Compiled(
         mission, terrain, robot, plan, samples, trajectory, report, tuple(builder.events)

@@ -39,6 +39,18 @@ class QuadcError(Exception):
     def __str__(self) -> str:
         return self.message
 
+    def __reduce__(self) -> tuple[Any, ...]:
+        # Subclasses take structured fields, not the message: pickle (a forked encoder hands
+        # its error back) rebuilds the error from its state instead of calling __init__.
+        return _rebuilt, (type(self), self.args, self.__dict__)
+
+
+def _rebuilt(cls: type[QuadcError], args: tuple[Any, ...], state: dict[str, Any]) -> QuadcError:
+    err = cls.__new__(cls)
+    Exception.__init__(err, *args)
+    err.__dict__.update(state)
+    return err
+
 
 class InputError(QuadcError):
     """The user's input is malformed: exit 2."""

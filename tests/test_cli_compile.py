@@ -76,3 +76,22 @@ def test_a_mission_beyond_reach_exits_1_naming_the_segment_and_writes_nothing(tm
     assert "high.yaml:4" in result.output and "terrain.1 (doorsill)" in result.output
     assert "height" in result.output
     assert not out.exists()
+
+
+def test_a_table_failing_its_check_is_not_written_and_its_encoding_stops(tmp_path, monkeypatch):
+    import dataclasses
+    import multiprocessing
+
+    import quadc.compiler
+
+    real = quadc.compiler.run_checks
+
+    def strict(trajectory, terrain, robot, limits):  # a margin no static gait keeps
+        return real(trajectory, terrain, robot, dataclasses.replace(limits, stability_margin=0.3))
+
+    monkeypatch.setattr(quadc.compiler, "run_checks", strict)
+    result = _run("compile", GAP, "-o", str(tmp_path / "out"))
+    assert result.exit_code == 1, result.output
+    assert "nothing was written" in result.output and "stability" in result.output
+    assert not (tmp_path / "out").exists()
+    assert multiprocessing.active_children() == []
