@@ -527,6 +527,7 @@ class GaitBuilder:
         base = np.array([self.stance.base[0], self.stance.base[1], base_z])
         quat = pitch_quat(np.array([pitch]))[0]
         rot = quat_to_matrix(quat[None])[0]
+        before: tuple[np.ndarray, np.ndarray] | None = None  # (base xy, CoM xy) of the last pass
         for _ in range(30):
             base[2] = self.fit_height(np.array([base[0], base[1], base_z]), pitch, self.stance.feet)
             if landing is not None:
@@ -534,8 +535,18 @@ class GaitBuilder:
             feet_in_base = (self.stance.feet - base) @ rot
             joints = solve_legs(self.robot, feet_in_base, self.stance.knees)[0]
             kin = self.robot.kinematics(base[None], quat[None], joints[None])
-            error = com_xy - self.robot.com(kin)[0, :2]
-            base[:2] += error
+            com = self.robot.com(kin)[0, :2]
+            error = com_xy - com
+            # The CoM follows the base at a rate below 1 (the planted legs lag behind it):
+            # a secant step on that rate, per axis, where the last pass measured it.
+            gain = np.ones(2)
+            if before is not None:
+                moved = base[:2] - before[0]
+                measured = np.abs(moved) > 1e-12
+                gain[measured] = (com - before[1])[measured] / moved[measured]
+                gain = np.clip(gain, 0.5, 2.0)
+            before = base[:2].copy(), com
+            base[:2] += error / gain
             if np.abs(error).max() < 1e-9:
                 break
         return base
