@@ -510,15 +510,13 @@ def compile_command(
     targets = {fmt: folder / f"{mission.name}.{fmt}" for fmt in dict.fromkeys(wanted)}
     refuse_existing(targets.values(), overwrite)
     busy = err.status(f"compiling {mission.name}") if err.is_terminal else nullcontext()
-    encoding: list[Encoding] = []
+    encoding: dict[str, Encoding] = {}
 
     def encode(traj: Any, robot: Any) -> None:
-        # The files are encoded in another process while the table is checked.
-        encoders = {
-            "csv": lambda: csv_bytes(traj),
-            "mcap": lambda: mcap_bytes(traj, robot),
-        }
-        encoding.append(Encoding({fmt: encoders[fmt] for fmt in targets}))
+        # Each file is encoded in a process of its own while the table is checked.
+        encoders = {"csv": lambda: csv_bytes(traj), "mcap": lambda: mcap_bytes(traj, robot)}
+        for fmt in targets:
+            encoding[fmt] = Encoding({fmt: encoders[fmt]})
 
     try:
         with busy:
@@ -527,10 +525,10 @@ def compile_command(
         if not compiled.report.ok:
             print_violations(compiled.report, f"{mission.name}: the compiled table fails its check")
             raise Failed(f"{mission.name}: the table is infeasible; nothing was written")
-        files = encoding[0].result()
+        files = {fmt: job.result()[fmt] for fmt, job in encoding.items()}
     finally:
-        if encoding:
-            encoding[0].cancel()
+        for job in encoding.values():
+            job.cancel()
     folder.mkdir(parents=True, exist_ok=True)
     for fmt, path in targets.items():
         write_atomic(path, files[fmt], overwrite=overwrite)
