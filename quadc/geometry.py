@@ -67,9 +67,34 @@ def polygon_margin(hull: np.ndarray, point: np.ndarray) -> float:
     return -float(np.linalg.norm(p - nearest, axis=1).min())
 
 
+def polygon_margins(hull: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """:func:`polygon_margin` of each of ``points`` (M, 2), the same numbers, at once."""
+    p = np.asarray(points, dtype=float).reshape(-1, 2)
+    if hull.shape[0] < 3:
+        return np.array([polygon_margin(hull, q) for q in p])
+    a = hull
+    b = np.roll(hull, -1, axis=0)
+    edge = b - a
+    length = np.linalg.norm(edge, axis=1)
+    dx = p[:, None, 0] - a[None, :, 0]  # (M, E)
+    dy = p[:, None, 1] - a[None, :, 1]
+    signed = (edge[:, 0] * dy - edge[:, 1] * dx) / length
+    out = signed.min(axis=1)
+    outside = np.flatnonzero(out < 0)
+    for k in outside:  # the true distance to the polygon, as polygon_margin measures it
+        out[k] = polygon_margin(hull, p[k])
+    return out
+
+
 def support_margin(points: np.ndarray, point: np.ndarray) -> float:
     """Stability margin [m] of ``point`` over the support polygon of contact ``points``."""
     return polygon_margin(convex_hull(points), point)
 
 
-__all__ = ["COLLINEAR_TOLERANCE", "convex_hull", "polygon_margin", "support_margin"]
+__all__ = [
+    "COLLINEAR_TOLERANCE",
+    "convex_hull",
+    "polygon_margin",
+    "polygon_margins",
+    "support_margin",
+]

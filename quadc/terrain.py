@@ -453,6 +453,12 @@ class Terrain:
         angle = np.arctan(self._grad[self._index(x)])
         return _out(np.where(np.isnan(x), np.nan, angle))
 
+    def slope_pieces(self) -> tuple[np.ndarray, np.ndarray]:
+        """Where each piece of the profile starts (P,) [m] and its gradient dz/dx (P,):
+        :meth:`slope_angle` at x is the arctangent of the gradient of the last piece starting
+        at or before x."""
+        return self._x0.copy(), self._grad.copy()
+
     def kind(self, x: np.typing.ArrayLike) -> np.ndarray:
         """Segment type at x (``ground`` before x = 0 and from the end on), as strings.
 

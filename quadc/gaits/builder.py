@@ -20,8 +20,8 @@ import numpy as np
 
 from quadc.exceptions import InfeasibleError, JointLimitError, UnreachableError
 from quadc.gaits.balance import inset_point
-from quadc.gaits.motion import BodyMove, FeetMove, JointMove, Piece, Stance
-from quadc.geometry import convex_hull, polygon_margin
+from quadc.gaits.motion import BodyMove, FeetMove, JointMove, Piece, Stance, SurfaceNormals
+from quadc.geometry import convex_hull, polygon_margins
 from quadc.ik import solve_legs
 from quadc.robot import LEGS, Kinematics, Robot, pitch_quat, quat_to_matrix
 from quadc.terrain import Terrain
@@ -150,10 +150,10 @@ class GaitBuilder:
         """Surface normals (4, 3) under foot centres (4, 3): tilted on slopes, else up."""
         return self.normal_at(feet[:, 0])
 
-    def normal_at(self, x: np.ndarray) -> np.ndarray:
+    @cached_property
+    def normal_at(self) -> SurfaceNormals:
         """Surface normals (..., 3) under foot centres at x (...,), as the checks take them."""
-        angle = np.asarray(self.terrain.slope_angle(x), dtype=float)
-        return np.stack([-np.sin(angle), np.zeros_like(angle), np.cos(angle)], axis=-1)
+        return SurfaceNormals(*self.terrain.slope_pieces())
 
     def body_move(
         self, stance: Stance, base: np.ndarray, pitch: float, **labels: object
@@ -270,7 +270,7 @@ class GaitBuilder:
         """Smallest margin of the CoM over the support polygon of ``support`` feet (4,)."""
         com = self.com_along(piece)
         hull = convex_hull(piece.start.feet[support, :2])
-        margins = [polygon_margin(hull, c[:2]) for c in com]
+        margins = polygon_margins(hull, com[:, :2])
         k = int(np.argmin(margins))
         return Balance(float(margins[k]), float(_PROBE[k]))
 

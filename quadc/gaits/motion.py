@@ -17,10 +17,10 @@ Pieces are timed later (:mod:`quadc.timing`) rest to rest.
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 
 import numpy as np
+from numba import njit
 
 from quadc.ik import solve_legs
 from quadc.robot import LEGS, Robot, cross, pitch_quat, quat_to_matrix
@@ -169,6 +169,77 @@ def shank_rotations(robot: Robot, pitch: np.ndarray, joints: np.ndarray) -> np.n
     return robot.shank_rotations(pitch_quat(np.atleast_1d(pitch)), joints)
 
 
+class SurfaceNormals:
+    """The support surface's unit normals in the x–z plane, one per piece of the profile.
+
+    Piece k starts at ``starts[k]`` (sorted) and has the normal ``normals[k]`` (a slope's
+    tilt, else straight up); x belongs to the last piece starting at or before it, the
+    terrain's own rule (:meth:`~quadc.terrain.Terrain.slope_angle`). NaN gives NaN.
+
+    Args:
+        starts: where the pieces start (P,) [m].
+        gradients: their slopes dz/dx (P,) [-].
+    """
+
+    def __init__(self, starts: np.ndarray, gradients: np.ndarray) -> None:
+        self.starts = np.ascontiguousarray(starts, dtype=float)
+        angle = np.arctan(np.asarray(gradients, dtype=float))
+        self.normals = np.stack([-np.sin(angle), np.zeros_like(angle), np.cos(angle)], axis=-1)
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        """Normals (..., 3) under foot centres at x (...)."""
+        x = np.asarray(x, dtype=float)
+        index = np.searchsorted(self.starts, x, side="right") - 1
+        out = self.normals[np.minimum(np.maximum(index, 0), self.starts.size - 1)]
+        out[np.isnan(x)] = (np.nan, 0.0, np.nan)
+        return out
+
+
+@njit(cache=True)
+def _piece_normal(starts: np.ndarray, normals: np.ndarray, x: float) -> np.ndarray:
+    """:class:`SurfaceNormals` at one x (not NaN)."""
+    lo, hi = 0, starts.size
+    while lo < hi:  # the first piece starting after x
+        mid = (lo + hi) // 2
+        if starts[mid] <= x:
+            lo = mid + 1
+        else:
+            hi = mid
+    return normals[min(max(lo - 1, 0), starts.size - 1)]
+
+
+@njit(cache=True)
+def _roll_over_kinks(
+    feet0: np.ndarray,
+    rolling: np.ndarray,
+    steps: np.ndarray,
+    starts: np.ndarray,
+    normals: np.ndarray,
+) -> np.ndarray:
+    """:meth:`BodyMove._over_kinks`'s loop, compiled: feet (G, 4, 3) rolled by ``steps``
+    (G-1, 4, 3) [rad] each by ``rolling`` (4,) [m], with the normal averaged over each step."""
+    feet = np.empty((steps.shape[0] + 1, 4, 3))
+    feet[0] = feet0
+    normal = np.empty((4, 3))
+    for leg in range(4):
+        normal[leg] = _piece_normal(starts, normals, feet0[leg, 0])
+    for k in range(1, steps.shape[0] + 1):
+        for leg in range(4):
+            w = steps[k - 1, leg]
+            n = normal[leg]
+            r = rolling[leg]
+            guess_x = feet[k - 1, leg, 0] + r * (w[1] * n[2] - w[2] * n[1])
+            after = _piece_normal(starts, normals, guess_x)
+            m0 = 0.5 * (n[0] + after[0])
+            m1 = 0.5 * (n[1] + after[1])
+            m2 = 0.5 * (n[2] + after[2])
+            feet[k, leg, 0] = feet[k - 1, leg, 0] + r * (w[1] * m2 - w[2] * m1)
+            feet[k, leg, 1] = feet[k - 1, leg, 1] + r * (w[2] * m0 - w[0] * m2)
+            feet[k, leg, 2] = feet[k - 1, leg, 2] + r * (w[0] * m1 - w[1] * m0)
+            normal[leg] = _piece_normal(starts, normals, feet[k, leg, 0])
+    return feet
+
+
 class BodyMove(Piece):
     """The body moves in a straight line (position and pitch); the loaded feet roll.
 
@@ -184,9 +255,9 @@ class BodyMove(Piece):
         gait: gait label.
         robot: the robot (for the rolling feet).
         normals: surface normals under the feet (4, 3).
-        normal_at: the surface normal under foot centres at x (..., ) → (..., 3), where a
-            rolling foot may cross a slope's kink (a slope meeting a flat or another slope);
-            None: the normals above hold all along.
+        normal_at: the surface normals under foot centres, where a rolling foot may cross a
+            slope's kink (a slope meeting a flat or another slope); None: the normals above
+            hold all along.
         configuration: configuration label while moving.
         body_contact: whether the body rests on its wheels at the end (the start's value is
             kept at σ = 0; in between the body is off its wheels unless both ends rest).
@@ -203,7 +274,7 @@ class BodyMove(Piece):
         gait: str,
         robot: Robot,
         normals: np.ndarray,
-        normal_at: Callable[[np.ndarray], np.ndarray] | None = None,
+        normal_at: SurfaceNormals | None = None,
         configuration: str | None = None,
         body_contact: bool | None = None,
     ) -> None:
@@ -273,16 +344,14 @@ class BodyMove(Piece):
         each foot as it goes (the average of the normals before and after each step, as
         the slip check takes them)."""
         assert self.normal_at is not None
-        rolling = self.start.contacts.astype(float)[:, None] * robot.foot_radius
-        feet = np.empty((steps.shape[0] + 1, 4, 3))
-        feet[0] = self.start.feet
-        normal = self.normal_at(feet[0, :, 0])
-        for k, step in enumerate(steps, start=1):
-            guess = feet[k - 1] + rolling * cross(step, normal)
-            after = self.normal_at(guess[:, 0])
-            feet[k] = feet[k - 1] + rolling * cross(step, 0.5 * (normal + after))
-            normal = self.normal_at(feet[k, :, 0])
-        return feet
+        rolling = self.start.contacts.astype(float) * robot.foot_radius
+        return _roll_over_kinks(
+            np.ascontiguousarray(self.start.feet, dtype=float),
+            rolling,
+            np.ascontiguousarray(steps),
+            self.normal_at.starts,
+            self.normal_at.normals,
+        )
 
     def _rolled(self, robot: Robot, turn: np.ndarray) -> np.ndarray:
         rolling = self.start.contacts.astype(float)[None, :, None] * robot.foot_radius

@@ -1,0 +1,56 @@
+"""Pieces' machinery: the surface normals the rolling feet use, and the compiled roll over a
+slope's kink against the step-by-step NumPy loop it replaces."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from quadc.gaits.motion import SurfaceNormals, _roll_over_kinks
+from quadc.mission import load_mission
+from quadc.robot import cross
+from quadc.terrain import Terrain
+
+MISSIONS = Path(__file__).resolve().parent.parent / "missions"
+
+
+@pytest.fixture(scope="module")
+def slopes() -> Terrain:
+    return Terrain.from_mission(load_mission(MISSIONS / "slopes.yaml"))
+
+
+def test_surface_normals_are_the_terrains_slope(slopes):
+    normals = SurfaceNormals(*slopes.slope_pieces())
+    starts, _ = slopes.slope_pieces()
+    x = np.concatenate([np.linspace(-1.0, slopes.end_x + 1.0, 20001), starts[1:], [np.nan]])
+    angle = np.asarray(slopes.slope_angle(x))
+    expected = np.stack([-np.sin(angle), np.zeros_like(angle), np.cos(angle)], axis=-1)
+    assert np.array_equal(normals(x), expected, equal_nan=True)
+    assert np.allclose(np.linalg.norm(normals(x[:-1]), axis=-1), 1.0)
+
+
+def test_compiled_roll_is_the_numpy_loop(slopes):
+    normals = SurfaceNormals(*slopes.slope_pieces())
+    kinks = [e for e in np.unique(slopes.slope_pieces()[0][1:]) if np.isfinite(e)]
+    rng = np.random.default_rng(3)
+    for x in kinks[:4]:
+        feet0 = np.column_stack(
+            [x + rng.uniform(-0.01, 0.01, 4), rng.uniform(-0.3, 0.3, 4), [0.0] * 4]
+        )
+        rolling = np.array([0.03, 0.0, 0.03, 0.03])  # one foot in the air
+        steps = rng.normal(0.0, 0.01, (128, 4, 3))
+        steps[:, :, 1] += 0.02  # turning about +y: the feet roll along x, across the kink
+        feet = np.empty((129, 4, 3))
+        feet[0] = feet0
+        normal = normals(feet0[:, 0])
+        r = rolling[:, None]
+        for k, step in enumerate(steps, start=1):
+            guess = feet[k - 1] + r * cross(step, normal)
+            after = normals(guess[:, 0])
+            feet[k] = feet[k - 1] + r * cross(step, 0.5 * (normal + after))
+            normal = normals(feet[k, :, 0])
+        rolled = _roll_over_kinks(feet0, rolling, steps, normals.starts, normals.normals)
+        assert np.array_equal(rolled, feet)
+        assert np.ptp(rolled[:, 0, 0]) > 0.05  # it did roll over the kink
