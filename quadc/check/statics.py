@@ -48,7 +48,7 @@ import casadi as ca
 import numpy as np
 
 from quadc.check import kernels
-from quadc.robot import LEGS, Kinematics, Robot
+from quadc.robot import LEGS, Kinematics, Robot, cross
 
 N_CONTACTS = 8  # 4 feet (LEGS order) then 4 wheels
 CONTACT_NAMES: tuple[str, ...] = (*LEGS, *(f"{leg}_WHEEL" for leg in LEGS))
@@ -177,7 +177,7 @@ def contact_jacobians(robot: Robot, kin: Kinematics, points: np.ndarray) -> np.n
     for i, leg in enumerate(LEGS):
         links = (f"{leg}_HIP", f"{leg}_THIGH", f"{leg}_SHANK")
         for j, (link, joint) in enumerate(zip(links, robot.legs[leg].joints, strict=True)):
-            out[:, i, :, j] = np.cross(kin.axes[joint], points[:, i] - kin.positions[link])
+            out[:, i, :, j] = cross(kin.axes[joint], points[:, i] - kin.positions[link])
     return out
 
 
