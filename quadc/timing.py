@@ -209,13 +209,18 @@ class Samples:
     piece_index: np.ndarray
 
 
+def _inner_flags(piece: Piece) -> np.ndarray:
+    """Loaded feet and body resting (5,) inside a piece (at σ = 0.5), kept on the piece."""
+    if "_inner_flags" not in piece.__dict__:
+        contacts, body = piece.flags(np.array([0.5]))
+        piece.__dict__["_inner_flags"] = np.append(contacts[0], body[0])
+    return piece.__dict__["_inner_flags"]
+
+
 def _transient_contact(first: Piece, second: Piece) -> bool:
     """Does a contact exist only at the junction of two pieces (made, then released)?"""
-    inner = np.array([0.5])
-    a_contacts, a_body = first.flags(inner)
-    b_contacts, b_body = second.flags(inner)
     at = np.append(first.end.contacts, first.end.body_contact)
-    during = np.append(a_contacts[0], a_body[0]) | np.append(b_contacts[0], b_body[0])
+    during = _inner_flags(first) | _inner_flags(second)
     return bool((at & ~during).any())
 
 
