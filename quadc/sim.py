@@ -700,7 +700,7 @@ def _swing_rows(traj: Trajectory, robot: Robot, terrain: Terrain, feet: np.ndarr
 def _stance_on_stones(traj: Trajectory, terrain: Terrain, feet: np.ndarray) -> np.ndarray:
     """Rows (N, 4) where a foot is planted (loaded) over a stones case."""
     x = feet[..., 0]
-    over = (terrain.kind(x.ravel()) == "stones").reshape(x.shape)
+    over = terrain.kind_in(x.ravel(), ("stones",)).reshape(x.shape)
     return over & np.asarray(traj.contacts, dtype=bool)
 
 

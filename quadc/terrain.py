@@ -475,9 +475,17 @@ class Terrain:
         """
         return _out(self._seg[self._categorical_index(x)])
 
+    def kind_in(self, x: np.typing.ArrayLike, kinds: tuple[str, ...]) -> np.ndarray:
+        """``np.isin(kind(x), kinds)``, decided once per piece of the profile.
+
+        Raises:
+            ValueError: some x is NaN.
+        """
+        return _out(np.isin(self._kind, kinds)[self._categorical_index(x)])
+
     def is_hole(self, x: np.typing.ArrayLike) -> np.ndarray:
         """True where there is no surface to stand on (inside a gap, [x0, x0 + width))."""
-        return _out(np.asarray(self.kind(x)) == "gap")
+        return self.kind_in(x, ("gap",))
 
     def laid_height(self, x: np.typing.ArrayLike, y: np.typing.ArrayLike) -> np.ndarray:
         """True surface at (x, y) [m], with the stones laid from their seed.

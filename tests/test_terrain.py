@@ -185,6 +185,16 @@ def test_compiled_lookup_is_searchsorted_then_interpolation(name):
             assert np.array_equal(t._at(x, values, side), expected, equal_nan=True)
 
 
+def test_kind_in_is_isin_of_the_kinds():
+    t = Terrain.from_mission(load_mission(MISSIONS / "course.yaml"))
+    x = np.linspace(-1.0, t.end_x + 1.0, 5001)
+    for kinds in (("stones",), ("stones", "sand"), ("gap",), ("ground", "flat")):
+        assert np.array_equal(t.kind_in(x, kinds), np.isin(t.kind(x), kinds))
+    assert t.kind_in(x, ("stones",)).any() and t.is_hole(x).any()
+    with pytest.raises(ValueError, match="NaN"):
+        t.kind_in(np.array([np.nan]), ("gap",))
+
+
 def test_levels_chain_segment_to_segment():
     t = Terrain.from_mission(load_mission(MISSIONS / "course.yaml"))
     for a, b in zip(t.placed, t.placed[1:], strict=False):

@@ -362,7 +362,7 @@ def check(ctx: CheckContext) -> CheckResult:
     terrain = _Terrain(ctx, cutoff)
     violations: list[Violation] = []
 
-    on_stones = ctx.terrain.kind(ctx.feet[..., 0].ravel()).reshape(ctx.n, 4) == "stones"
+    on_stones = ctx.terrain.kind_in(ctx.feet[..., 0].ravel(), ("stones",)).reshape(ctx.n, 4)
     for g in np.concatenate([terrain.legs, terrain.body]).tolist():
         shape = geom.shapes[g]
         d = terrain.distance[:, g]

@@ -208,7 +208,7 @@ class GaitBuilder:
             # that reaches for that floor (the checker allows it; DESIGN §3).
             # In a sand case the sand a foot sinks into: the end of its shank sinks with it.
             return np.where(
-                np.isin(self.terrain.kind(x), ("stones", "sand")),
+                self.terrain.kind_in(x, ("stones", "sand")),
                 self.terrain.height(x),
                 self.terrain.top(x),
             )
