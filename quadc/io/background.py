@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import multiprocessing
 import pickle
+import signal
 from collections.abc import Callable
 from multiprocessing.connection import Connection
 
@@ -26,6 +27,8 @@ def _portable(err: Exception) -> Exception:
 
 def _encode(send: Connection, encoders: dict[str, Callable[[], bytes]]) -> None:
     """The child: each encoder's bytes, or the exception it raised, in order."""
+    # Ctrl-C reaches the whole process group: the parent stops this process itself.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     for name, encode in encoders.items():
         try:
             data = encode()
