@@ -6,7 +6,9 @@ python bench/bench_compile.py [missions/NAME.yaml ...]
 
 For each mission: the wall time of ``compile_mission`` (plan, IK, time law, checks;
 ``--profile`` breaks it down), the planned motion's duration, and their ratio — how many
-seconds of motion one second of compiling produces; and the motion's duration against two
+seconds of motion one second of compiling produces; the same for the whole process, ``quadc
+compile MISSION -o DIR`` run in a fresh interpreter (imports, the check and writing the CSV
+and the MCAP included: the issue's figure); and the motion's duration against two
 lower bounds of it: the pure joint-speed bound (Σ over samples of max_j |Δq_j| / v_max, which
 ignores acceleration) and the rest-to-rest bound (each piece of a static gait starts and ends at
 rest; per piece, the slowest coordinate's bang-bang time over its travel at the speed and
@@ -17,7 +19,9 @@ from __future__ import annotations
 
 import cProfile
 import pstats
+import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -62,16 +66,28 @@ def rest_to_rest_bound(result: Compiled) -> float:
     return total
 
 
+def shell_seconds(path: Path) -> float:
+    """Wall time of ``quadc compile`` in a fresh interpreter, from start to exit [s]."""
+    with tempfile.TemporaryDirectory() as out:
+        start = time.perf_counter()
+        subprocess.run(
+            [sys.executable, "-m", "quadc", "compile", str(path), "-o", out],
+            check=True,
+            capture_output=True,
+        )
+        return time.perf_counter() - start
+
+
 def main(argv: list[str]) -> None:
     profile = "--profile" in argv
     paths = [Path(a) for a in argv if not a.startswith("--")] or sorted(
         (ROOT / "missions").glob("*.yaml")
     )
     compile_mission(paths[0])  # warm imports and caches outside the timing
-    total_motion = total_wall = 0.0
+    total_motion = total_wall = total_shell = 0.0
     print(
-        f"{'mission':<18} {'compile [s]':>11} {'motion [s]':>10} {'motion/compile':>14} "
-        f"{'/speed bound':>12} {'/rest-to-rest':>13}"
+        f"{'mission':<16} {'compile [s]':>11} {'shell [s]':>9} {'motion [s]':>10} "
+        f"{'motion/compile':>14} {'motion/shell':>12} {'/speed bound':>12} {'/rest-to-rest':>13}"
     )
     for path in paths:
         profiler = cProfile.Profile() if profile else None
@@ -82,19 +98,23 @@ def main(argv: list[str]) -> None:
         if profiler:
             profiler.disable()
         wall = time.perf_counter() - start
+        shell = shell_seconds(path)
         motion = result.trajectory.duration
         total_motion += motion
         total_wall += wall
+        total_shell += shell
         speed = motion / result.samples.bound
         rest = motion / rest_to_rest_bound(result)
         print(
-            f"{path.stem:<18} {wall:>11.1f} {motion:>10.1f} {motion / wall:>13.1f}x "
-            f"{speed:>11.2f}x {rest:>12.2f}x"
+            f"{path.stem:<16} {wall:>11.1f} {shell:>9.1f} {motion:>10.1f} "
+            f"{motion / wall:>13.1f}x {motion / shell:>11.1f}x {speed:>11.2f}x {rest:>12.2f}x"
         )
         if profiler:
             pstats.Stats(profiler).sort_stats("cumulative").print_stats(25)
-    ratio = total_motion / total_wall
-    print(f"{'all':<18} {total_wall:>11.1f} {total_motion:>10.1f} {ratio:>13.1f}x")
+    print(
+        f"{'all':<16} {total_wall:>11.1f} {total_shell:>9.1f} {total_motion:>10.1f} "
+        f"{total_motion / total_wall:>13.1f}x {total_motion / total_shell:>11.1f}x"
+    )
 
 
 if __name__ == "__main__":
