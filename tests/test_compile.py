@@ -223,6 +223,10 @@ FOUND = {
     "drop_then_slope": "{type: stairs, steps: 1, rise: -0.204, run: 0.35}\n"
     "  - {type: flat, length: 1.5}\n"
     "  - {type: slope, length: 1.213, angle_deg: 18.66}",
+    # Up steep stairs with the body shifted 7 cm aside and pitched 27° nose-up, RF's foot
+    # lifted beside the body brought its thigh 0.4 mm into the body's box: swings now keep
+    # their thighs and shanks clear of the body, bowing their path sideways if they must.
+    "thigh_into_the_body_up_steep_stairs": "{type: stairs, steps: 2, rise: 0.203, run: 0.312}",
 }
 
 

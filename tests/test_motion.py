@@ -54,3 +54,21 @@ def test_compiled_roll_is_the_numpy_loop(slopes):
         rolled = _roll_over_kinks(feet0, rolling, steps, normals.starts, normals.normals)
         assert np.array_equal(rolled, feet)
         assert np.ptp(rolled[:, 0, 0]) > 0.05  # it did roll over the kink
+
+
+def test_a_bowed_swing_leaves_and_lands_where_the_plain_one_does():
+    from quadc.gaits.motion import bezier, bezier_swing
+
+    start, end = np.array([0.3, -0.2, 0.03]), np.array([0.45, -0.2, 0.23])
+    plain = bezier_swing(start, end, 0.3, 0.1)
+    assert all(
+        np.array_equal(a, b)
+        for a, b in zip(plain, bezier_swing(start, end, 0.3, 0.1, 0.0), strict=True)
+    )
+    s = np.linspace(0.0, 1.0, 101)
+    out = bezier(bezier_swing(start, end, 0.3, 0.1, 0.04), s)
+    inward = bezier(bezier_swing(start, end, 0.3, 0.1, -0.04), s)
+    assert np.allclose(out[[0, -1]], [start, end]) and np.allclose(inward[[0, -1]], [start, end])
+    assert np.isclose(out[50, 1], start[1] - 0.03)  # a right foot bows out to -y, by 3/4 of it
+    assert np.isclose(inward[50, 1], start[1] + 0.03)
+    assert np.allclose(out[:, [0, 2]], bezier(plain, s)[:, [0, 2]])  # only sideways

@@ -31,7 +31,7 @@ axes); coal cylinders and capsules lie along their own z.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, replace
 from functools import cached_property
 
@@ -437,10 +437,11 @@ class RobotGeometry:
         """Indices of the shapes of the given parts (``HIP``, ``base`` ...)."""
         return np.array([i for i, s in enumerate(self.shapes) if s.part in parts], dtype=int)
 
-    def poses(self, kin: Kinematics) -> list[Placement]:
-        """World placements of every shape, in :attr:`shapes` order."""
+    def poses(self, kin: Kinematics, which: Iterable[int] | None = None) -> list[Placement]:
+        """World placements of every shape, in :attr:`shapes` order (or of the shapes
+        ``which``, in that order)."""
         out = []
-        for s in self.shapes:
+        for s in self.shapes if which is None else [self.shapes[g] for g in which]:
             r_link, p_link = kin.rotations[s.link], kin.positions[s.link]
             same = bool(np.array_equal(s.rotation, np.eye(3)))
             rotation = r_link if same else np.einsum("nij,jk->nik", r_link, s.rotation)

@@ -18,6 +18,9 @@ from functools import cached_property
 
 import numpy as np
 
+from quadc.check.collision import _axis, _distance, _segment_distance, _transform
+from quadc.check.geometry import RobotGeometry
+from quadc.check.kernels import covers_to_placed_box, segment_box_distances
 from quadc.exceptions import InfeasibleError, JointLimitError, UnreachableError
 from quadc.gaits.balance import inset_point
 from quadc.gaits.motion import BodyMove, FeetMove, JointMove, Piece, Stance, SurfaceNormals
@@ -57,6 +60,12 @@ _VALIDATE = np.linspace(0.0, 1.0, 65)
 BODY_CLEARANCE = 0.02
 #: Least gap the planner leaves between a thigh or shank and the terrain [m].
 LEG_TERRAIN_CLEARANCE = 0.0005
+#: Least gap the planner leaves between a thigh or shank and the body or a wheel [m]; the
+#: checker fails any overlap.
+SELF_CLEARANCE = 0.001
+#: Sideways bows [m] (outward positive; the middle control points of the foot's path moved
+#: by this much) that a swing tries, in order, when its leg would come near the body.
+SWING_BOWS = (0.02, -0.02, 0.04, -0.04, 0.06, -0.06)
 #: Radii of the thigh and shank collision cylinders (robot/README.md) [m], as the planner
 #: approximates them by their axes.
 THIGH_RADIUS = 0.02
@@ -256,6 +265,64 @@ class GaitBuilder:
             kin = self.robot.kinematics(points.base, pitch_quat(points.pitch), points.joints)
             memo[key] = kin, self.robot.com(kin)
         return memo[key]
+
+    @cached_property
+    def _self_shapes(self) -> tuple[RobotGeometry, dict[int, list[tuple[int, int]]]]:
+        """The checker's collision shapes, and per leg the pairs (its thigh or shank, the
+        body's box or the wheel at its corner) a leg's own motion can bring together."""
+        geom = RobotGeometry(self.robot)
+        index = {s.link: i for i, s in enumerate(geom.shapes)}
+        pairs = {
+            k: [
+                (index[f"{name}_{part}"], index[other])
+                for part in ("THIGH", "SHANK")
+                for other in ("base", f"{name}_WHEEL")
+            ]
+            for k, name in enumerate(LEGS)
+        }
+        return geom, pairs
+
+    def body_clearance(self, piece: Piece, legs: Iterable[int]) -> float:
+        """Smallest gap between the legs' thighs and shanks and the body (its box, the wheel
+        at the leg's corner) along a piece [m], as the checker measures it: a cheap lower
+        bound first (against the box, the link's capsule exactly and its covering spheres;
+        against a wheel, their core segments less both radii), the exact distance (coal)
+        where that bound comes within SELF_CLEARANCE."""
+        kin, _ = self._kinematics(piece, _CLEARANCE)
+        geom, pairs = self._self_shapes
+        worst = np.inf
+        for leg in legs:
+            for g, h in pairs[leg]:
+                at, where = geom.poses(kin, (g, h))
+                link, other = geom.shapes[g], geom.shapes[h]
+                a, b = _axis(geom, g, at)
+                if other.kind == "box":
+                    ends = (np.stack([a, b], axis=1) - where.origin[:, None]) @ where.rotation
+                    capsule = segment_box_distances(
+                        np.ascontiguousarray(ends[:, 0]),
+                        np.ascontiguousarray(ends[:, 1]),
+                        other.half,
+                    )
+                    # The covering spheres are the tighter bound at the link's ends.
+                    covers = covers_to_placed_box(
+                        at.origin,
+                        at.rotation,
+                        link.cover,
+                        link.cover_radius,
+                        where.origin,
+                        where.rotation,
+                        other.half,
+                    )
+                    gap = np.maximum(capsule - link.radius, covers)
+                else:
+                    gap = _segment_distance(a, b, *_axis(geom, h, where))
+                    gap = gap - link.radius - other.radius
+                for k in np.flatnonzero(gap < SELF_CLEARANCE).tolist():
+                    gap[k] = _distance(
+                        link.geometry, _transform(at, k), other.geometry, _transform(where, k)
+                    )
+                worst = min(worst, float(gap.min()))
+        return worst
 
     @cached_property
     def _corners(self) -> np.ndarray:
@@ -562,25 +629,40 @@ class GaitBuilder:
         where: str = "",
         configuration: str | None = None,
     ) -> FeetMove:
-        """A swing of one foot to ``target`` that clears the terrain by ``clearance``."""
+        """A swing of one foot to ``target`` that clears the terrain by ``clearance``.
+
+        The foot rises higher until it clears the terrain. A swing that would bring the leg's
+        thigh or shank within SELF_CLEARANCE of the body (a foot lifted high beside a body
+        shifted and pitched over steep stairs) bows its path sideways, out or in, by up to
+        SWING_BOWS.
+        """
         start = stance.feet[leg]
         top_start = max(float(start[2]), float(target[2]))
         lift = clearance + 0.02 + max(0.0, top_start - float(start[2]))
         land = clearance + 0.02 + max(0.0, top_start - float(target[2]))
+        problem = f"{LEGS[leg]} cannot swing clear of the terrain to x = {target[0]:.3f} m"
         for _ in range(16):
-            piece = FeetMove(
-                stance, {leg: (target, lift, land)}, gait=gait, configuration=configuration
-            )
-            if (
-                self.clearance_of(piece, clearance) <= 0.0
-                and self.leg_clearance(piece, [leg]) >= LEG_TERRAIN_CLEARANCE
-            ):
-                return piece
+            for bow in (0.0, *SWING_BOWS):
+                piece = FeetMove(
+                    stance,
+                    {leg: (target, lift, land, bow)},
+                    gait=gait,
+                    configuration=configuration,
+                )
+                if not (
+                    self.clearance_of(piece, clearance) <= 0.0
+                    and self.leg_clearance(piece, [leg]) >= LEG_TERRAIN_CLEARANCE
+                ):
+                    break  # a bow does not help the foot clear the terrain: rise higher
+                if self.body_clearance(piece, [leg]) >= SELF_CLEARANCE:
+                    return piece
+                problem = (
+                    f"{LEGS[leg]}'s thigh or shank would meet the body on its swing to "
+                    f"x = {target[0]:.3f} m"
+                )
             lift += 0.03
             land += 0.03
-        raise GaitError(
-            where, f"{LEGS[leg]} cannot swing clear of the terrain to x = {target[0]:.3f} m"
-        )
+        raise GaitError(where, problem)
 
     def move_joints(
         self, joints: np.ndarray, knees: np.ndarray, *, gait: str, configuration: str

@@ -17,6 +17,7 @@ Pieces are timed later (:mod:`quadc.timing`) rest to rest.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -379,7 +380,7 @@ class BodyMove(Piece):
 
 
 def bezier_swing(
-    start: np.ndarray, end: np.ndarray, lift: float, land: float
+    start: np.ndarray, end: np.ndarray, lift: float, land: float, bow: float = 0.0
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Control points of a cubic Bézier foot path that leaves and lands vertically.
 
@@ -388,9 +389,15 @@ def bezier_swing(
         end: foot centre at touch-down (3,) [m].
         lift: height of the first control point above ``start`` [m].
         land: height of the second control point above ``end`` [m].
+        bow: sideways offset of both middle control points, away from the course's centre
+            line y = 0 (towards the side of ``start``) when positive [m]; the path bows out by
+            3/4 of it.
     """
     up = np.array([0.0, 0.0, 1.0])
-    return start, start + lift * up, end + land * up, end
+    if bow == 0.0:
+        return start, start + lift * up, end + land * up, end
+    side = np.array([0.0, bow if start[1] >= 0.0 else -bow, 0.0])
+    return start, start + lift * up + side, end + land * up + side, end
 
 
 def bezier(points: tuple[np.ndarray, ...], s: np.ndarray) -> np.ndarray:
@@ -405,7 +412,8 @@ class FeetMove(Piece):
 
     Args:
         start: the stance before.
-        moves: leg index → (target foot centre (3,), lift [m], land [m]).
+        moves: leg index → (target foot centre (3,), lift [m], land [m]), and optionally a
+            sideways bow [m] (:func:`bezier_swing`).
         gait: gait label.
         configuration: configuration label while moving.
         contacts: loaded feet at the end (default: the moving feet land loaded).
@@ -415,7 +423,9 @@ class FeetMove(Piece):
     def __init__(
         self,
         start: Stance,
-        moves: dict[int, tuple[np.ndarray, float, float]],
+        moves: Mapping[
+            int, tuple[np.ndarray, float, float] | tuple[np.ndarray, float, float, float]
+        ],
         *,
         gait: str,
         configuration: str | None = None,
@@ -428,9 +438,9 @@ class FeetMove(Piece):
         self.moving = np.zeros(4, dtype=bool)
         self.curves: dict[int, tuple[np.ndarray, ...]] = {}
         feet = start.feet.copy()
-        for leg, (target, lift, land) in moves.items():
+        for leg, (target, lift, land, *bow) in moves.items():
             self.moving[leg] = True
-            self.curves[leg] = bezier_swing(start.feet[leg], np.asarray(target), lift, land)
+            self.curves[leg] = bezier_swing(start.feet[leg], np.asarray(target), lift, land, *bow)
             feet[leg] = target
         end_contacts = start.contacts | self.moving if contacts is None else np.asarray(contacts)
         self.knees = start.knees if knees is None else np.asarray(knees)
