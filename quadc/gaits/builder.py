@@ -64,8 +64,10 @@ LEG_TERRAIN_CLEARANCE = 0.0005
 #: checker fails any overlap.
 SELF_CLEARANCE = 0.001
 #: Sideways bows [m] (outward positive; the middle control points of the foot's path moved
-#: by this much) that a swing tries, in order, when its leg would come near the body.
-SWING_BOWS = (0.02, -0.02, 0.04, -0.04, 0.06, -0.06)
+#: by this much) that a swing tries, in order, when its leg would come near the body. Inward
+#: first: a foot lifted high beside the body has its leg abducted, and bowing it in turns the
+#: thigh away from the body's side.
+SWING_BOWS = (-0.02, -0.04, -0.06, -0.08, 0.02, 0.04)
 #: Radii of the thigh and shank collision cylinders (robot/README.md) [m], as the planner
 #: approximates them by their axes.
 THIGH_RADIUS = 0.02
@@ -633,36 +635,53 @@ class GaitBuilder:
 
         The foot rises higher until it clears the terrain. A swing that would bring the leg's
         thigh or shank within SELF_CLEARANCE of the body (a foot lifted high beside a body
-        shifted and pitched over steep stairs) bows its path sideways, out or in, by up to
-        SWING_BOWS.
+        shifted and pitched over steep stairs) bows its path sideways by the first of
+        SWING_BOWS that keeps it clear, or fails (GaitError).
         """
         start = stance.feet[leg]
         top_start = max(float(start[2]), float(target[2]))
         lift = clearance + 0.02 + max(0.0, top_start - float(start[2]))
         land = clearance + 0.02 + max(0.0, top_start - float(target[2]))
-        problem = f"{LEGS[leg]} cannot swing clear of the terrain to x = {target[0]:.3f} m"
         for _ in range(16):
-            for bow in (0.0, *SWING_BOWS):
-                piece = FeetMove(
-                    stance,
-                    {leg: (target, lift, land, bow)},
-                    gait=gait,
-                    configuration=configuration,
-                )
-                if not (
-                    self.clearance_of(piece, clearance) <= 0.0
-                    and self.leg_clearance(piece, [leg]) >= LEG_TERRAIN_CLEARANCE
-                ):
-                    break  # a bow does not help the foot clear the terrain: rise higher
+            piece = FeetMove(
+                stance, {leg: (target, lift, land)}, gait=gait, configuration=configuration
+            )
+            if self._clears_terrain(piece, leg, clearance):
                 if self.body_clearance(piece, [leg]) >= SELF_CLEARANCE:
                     return piece
                 problem = (
                     f"{LEGS[leg]}'s thigh or shank would meet the body on its swing to "
                     f"x = {target[0]:.3f} m"
                 )
+                for bow in SWING_BOWS:
+                    bowed = FeetMove(
+                        stance,
+                        {leg: (target, lift, land, bow)},
+                        gait=gait,
+                        configuration=configuration,
+                    )
+                    try:
+                        if (
+                            self._clears_terrain(bowed, leg, clearance)
+                            and self.body_clearance(bowed, [leg]) >= SELF_CLEARANCE
+                        ):
+                            return bowed
+                    except (UnreachableError, JointLimitError):
+                        continue  # bowed out of reach: the next bow
+                # A higher swing only raises the thigh further towards the body.
+                raise GaitError(where, problem)
             lift += 0.03
             land += 0.03
-        raise GaitError(where, problem)
+        raise GaitError(
+            where, f"{LEGS[leg]} cannot swing clear of the terrain to x = {target[0]:.3f} m"
+        )
+
+    def _clears_terrain(self, piece: FeetMove, leg: int, clearance: float) -> bool:
+        """Whether a swing's foot and leg clear the terrain (see :meth:`swing_piece`)."""
+        return (
+            self.clearance_of(piece, clearance) <= 0.0
+            and self.leg_clearance(piece, [leg]) >= LEG_TERRAIN_CLEARANCE
+        )
 
     def move_joints(
         self, joints: np.ndarray, knees: np.ndarray, *, gait: str, configuration: str
