@@ -389,11 +389,16 @@ def feet_in_the_air(
             moves[leg] = (target, high - float(start[2]) + lift, high - float(target[2]) + lift)
         piece = FeetMove(b.stance, moves, gait=gait)
         legs = list(targets)
-        if (
-            b.clearance_of(piece, clearance) <= 0.0
-            and b.leg_clearance(piece, legs) >= LEG_TERRAIN_CLEARANCE
-        ):
-            return piece
+        try:
+            if (
+                b.clearance_of(piece, clearance) <= 0.0
+                and b.leg_clearance(piece, legs) >= LEG_TERRAIN_CLEARANCE
+            ):
+                return piece
+        except (UnreachableError, JointLimitError) as err:
+            raise GaitError(
+                where, f"the feet cannot move through the air clear of the terrain: {err}"
+            ) from err
         lift += 0.015
     raise GaitError(where, "the feet cannot move through the air clear of the terrain")
 
