@@ -260,6 +260,78 @@ def _blocks(geom: RobotGeometry) -> list[tuple[np.ndarray, np.ndarray, np.ndarra
     return out
 
 
+def pair_bounds(
+    geom: RobotGeometry,
+    i: int,
+    j: int,
+    at_i: Placement,
+    at_j: Placement,
+    bound: np.ndarray,
+    cutoff: float,
+) -> np.ndarray:
+    """``bound`` (n,) on the distance of shapes i and j (placed at ``at_i``, ``at_j``),
+    tightened where it is below ``cutoff`` by the bounds of the shapes themselves."""
+    bound = bound.copy()
+    if geom.shapes[i].kind != "box" and geom.shapes[j].kind != "box":
+        # Two spheres, cylinders or capsules: the distance of their core segments less both
+        # radii bounds them (exactly for spheres and capsules).
+        near = np.flatnonzero(bound < cutoff)
+        core = _segment_distance(*_axis(geom, i, at_i.rows(near)), *_axis(geom, j, at_j.rows(near)))
+        tighter = core - geom.shapes[i].radius - geom.shapes[j].radius
+        bound[near] = np.maximum(bound[near], tighter)
+        return bound
+    # A link against the body's box: its spheres measured exactly against the box are a
+    # tighter bound, which keeps thighs beside the body out of the narrow phase.
+    if geom.shapes[j].kind == "box":
+        i, j, at_i, at_j = j, i, at_j, at_i
+    box, other = geom.shapes[i], geom.shapes[j]
+    if other.kind == "box":
+        return bound
+    near = np.flatnonzero(bound < cutoff)
+    sphere = kernels.covers_to_placed_box(
+        at_j.origin[near],
+        at_j.rotation[near],
+        other.cover,
+        other.cover_radius,
+        at_i.origin[near],
+        at_i.rotation[near],
+        box.half,
+    )
+    bound[near] = np.maximum(bound[near], sphere)
+    near = near[bound[near] < cutoff]
+    if other.kind in ("cylinder", "capsule") and near.size:
+        # Tighter still: the capsule round the cylinder, exact at its side.
+        ends = np.stack(_axis(geom, j, at_j.rows(near)), axis=1)
+        local = (ends - at_i.origin[near, None]) @ at_i.rotation[near]
+        capsule = kernels.segment_box_distances(
+            np.ascontiguousarray(local[:, 0]), np.ascontiguousarray(local[:, 1]), box.half
+        )
+        bound[near] = np.maximum(bound[near], capsule - other.radius)
+    return bound
+
+
+def pair_distances(
+    geom: RobotGeometry,
+    first: np.ndarray,
+    second: np.ndarray,
+    at_first: Placement,
+    at_second: Placement,
+) -> np.ndarray:
+    """Exact signed distances (m,) of shapes ``first[k]`` and ``second[k]`` at the k-th
+    placements (coal), each pair measured in its second shape's frame."""
+    relative = np.einsum("mji,mjk->mik", at_second.rotation, at_first.rotation)
+    offset = np.einsum("mji,mj->mi", at_second.rotation, at_first.origin - at_second.origin)
+    identity = coal.Transform3s()
+    shapes = geom.shapes
+    out = np.empty(len(first))
+    for m, (a, b) in enumerate(
+        zip(np.asarray(first).tolist(), np.asarray(second).tolist(), strict=True)
+    ):
+        placed = coal.Transform3s(relative[m], offset[m])
+        out[m] = _distance(shapes[a].geometry, placed, shapes[b].geometry, identity)
+    return out
+
+
 def _self_distances(ctx: CheckContext, cutoff: float) -> np.ndarray:
     """Distances (N, P) of the self-collision pairs: exact below ``cutoff``, else bounds."""
     geom = ctx.robot_geometry
@@ -299,57 +371,21 @@ def _self_distances(ctx: CheckContext, cutoff: float) -> np.ndarray:
             near = rows[out[p, rows] < cutoff]
             if near.size == 0:
                 continue
-            if geom.shapes[i].kind != "box" and geom.shapes[j].kind != "box":
-                # Two spheres, cylinders or capsules: the distance of their core segments
-                # less both radii bounds them (exactly for spheres and capsules).
-                core = _segment_distance(
-                    *_axis(geom, i, poses[i].rows(near)), *_axis(geom, j, poses[j].rows(near))
-                )
-                bound = core - geom.shapes[i].radius - geom.shapes[j].radius
-                out[p, near] = np.maximum(out[p, near], bound)
-                continue
-            # A link against the body's box: its spheres measured exactly against the box
-            # are a tighter bound, which keeps thighs beside the body out of the narrow phase.
-            if geom.shapes[j].kind == "box":
-                i, j = j, i
-            box, other = geom.shapes[i], geom.shapes[j]
-            if other.kind == "box":
-                continue
-            sphere = kernels.covers_to_placed_box(
-                poses[j].origin[near],
-                poses[j].rotation[near],
-                other.cover,
-                other.cover_radius,
-                poses[i].origin[near],
-                poses[i].rotation[near],
-                box.half,
+            out[p, near] = pair_bounds(
+                geom, int(i), int(j), poses[i].rows(near), poses[j].rows(near), out[p, near], cutoff
             )
-            out[p, near] = np.maximum(out[p, near], sphere)
-            near = near[out[p, near] < cutoff]
-            if other.kind in ("cylinder", "capsule") and near.size:
-                # Tighter still: the capsule round the cylinder, exact at its side.
-                ends = np.stack(_axis(geom, j, poses[j].rows(near)), axis=1)
-                local = (ends - poses[i].origin[near, None]) @ poses[i].rotation[near]
-                capsule = kernels.segment_box_distances(
-                    np.ascontiguousarray(local[:, 0]), np.ascontiguousarray(local[:, 1]), box.half
-                )
-                out[p, near] = np.maximum(out[p, near], capsule - other.radius)
     cols, rows = np.nonzero(out < cutoff)
     if rows.size:
-        # Each pair measured in its second shape's frame: one placement per coal call.
         first, second = pairs[cols, 0], pairs[cols, 1]
-        shapes = geom.shapes
         rotations = np.stack([p.rotation for p in poses])  # (G, N, 3, 3)
         origins = np.stack([p.origin for p in poses])  # (G, N, 3)
-        r_second = rotations[second, rows]
-        relative = np.einsum("mji,mjk->mik", r_second, rotations[first, rows])
-        offset = np.einsum("mji,mj->mi", r_second, origins[first, rows] - origins[second, rows])
-        identity = coal.Transform3s()
-        for m, (k, p, a, b) in enumerate(
-            zip(rows.tolist(), cols.tolist(), first.tolist(), second.tolist(), strict=True)
-        ):
-            placed = coal.Transform3s(relative[m], offset[m])
-            out[p, k] = _distance(shapes[a].geometry, placed, shapes[b].geometry, identity)
+        out[cols, rows] = pair_distances(
+            geom,
+            first,
+            second,
+            Placement(rotations[first, rows], origins[first, rows]),
+            Placement(rotations[second, rows], origins[second, rows]),
+        )
     return np.minimum(out, CLEARANCE_CAP).T
 
 

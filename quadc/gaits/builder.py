@@ -18,9 +18,8 @@ from functools import cached_property
 
 import numpy as np
 
-from quadc.check.collision import _axis, _distance, _segment_distance, _transform
+from quadc.check.collision import pair_bounds, pair_distances
 from quadc.check.geometry import RobotGeometry
-from quadc.check.kernels import covers_to_placed_box, segment_box_distances
 from quadc.exceptions import InfeasibleError, JointLimitError, UnreachableError
 from quadc.gaits.balance import inset_point
 from quadc.gaits.motion import BodyMove, FeetMove, JointMove, Piece, Stance, SurfaceNormals
@@ -274,54 +273,37 @@ class GaitBuilder:
         body's box or the wheel at its corner) a leg's own motion can bring together."""
         geom = RobotGeometry(self.robot)
         index = {s.link: i for i, s in enumerate(geom.shapes)}
-        pairs = {
-            k: [
-                (index[f"{name}_{part}"], index[other])
-                for part in ("THIGH", "SHANK")
-                for other in ("base", f"{name}_WHEEL")
-            ]
-            for k, name in enumerate(LEGS)
-        }
+        pairs: dict[int, list[tuple[int, int]]] = {}
+        for k, name in enumerate(LEGS):
+            pairs[k] = []
+            for part in ("THIGH", "SHANK"):
+                for other in ("base", f"{name}_WHEEL"):
+                    a, b = index[f"{name}_{part}"], index[other]
+                    # In the checker's order (its self_pairs): measured as it measures them.
+                    pairs[k].append((min(a, b), max(a, b)))
         return geom, pairs
 
     def body_clearance(self, piece: Piece, legs: Iterable[int]) -> float:
         """Smallest gap between the legs' thighs and shanks and the body (its box, the wheel
-        at the leg's corner) along a piece [m], as the checker measures it: a cheap lower
-        bound first (against the box, the link's capsule exactly and its covering spheres;
-        against a wheel, their core segments less both radii), the exact distance (coal)
-        where that bound comes within SELF_CLEARANCE."""
+        at the leg's corner) along a piece [m], as the checker measures it (its bounds, and
+        the exact distance where they come within SELF_CLEARANCE)."""
         kin, _ = self._kinematics(piece, _CLEARANCE)
         geom, pairs = self._self_shapes
         worst = np.inf
         for leg in legs:
-            for g, h in pairs[leg]:
-                at, where = geom.poses(kin, (g, h))
-                link, other = geom.shapes[g], geom.shapes[h]
-                a, b = _axis(geom, g, at)
-                if other.kind == "box":
-                    ends = (np.stack([a, b], axis=1) - where.origin[:, None]) @ where.rotation
-                    capsule = segment_box_distances(
-                        np.ascontiguousarray(ends[:, 0]),
-                        np.ascontiguousarray(ends[:, 1]),
-                        other.half,
-                    )
-                    # The covering spheres are the tighter bound at the link's ends.
-                    covers = covers_to_placed_box(
-                        at.origin,
-                        at.rotation,
-                        link.cover,
-                        link.cover_radius,
-                        where.origin,
-                        where.rotation,
-                        other.half,
-                    )
-                    gap = np.maximum(capsule - link.radius, covers)
-                else:
-                    gap = _segment_distance(a, b, *_axis(geom, h, where))
-                    gap = gap - link.radius - other.radius
-                for k in np.flatnonzero(gap < SELF_CLEARANCE).tolist():
-                    gap[k] = _distance(
-                        link.geometry, _transform(at, k), other.geometry, _transform(where, k)
+            for i, j in pairs[leg]:
+                at_i, at_j = geom.poses(kin, (i, j))
+                gap = pair_bounds(
+                    geom, i, j, at_i, at_j, np.full(_CLEARANCE.size, -np.inf), SELF_CLEARANCE
+                )
+                near = np.flatnonzero(gap < SELF_CLEARANCE)
+                if near.size:
+                    gap[near] = pair_distances(
+                        geom,
+                        np.full(near.size, i),
+                        np.full(near.size, j),
+                        at_i.rows(near),
+                        at_j.rows(near),
                     )
                 worst = min(worst, float(gap.min()))
         return worst
@@ -646,7 +628,7 @@ class GaitBuilder:
             piece = FeetMove(
                 stance, {leg: (target, lift, land)}, gait=gait, configuration=configuration
             )
-            if self._clears_terrain(piece, leg, clearance):
+            if self.clears_terrain(piece, [leg], clearance):
                 if self.body_clearance(piece, [leg]) >= SELF_CLEARANCE:
                     return piece
                 problem = (
@@ -662,7 +644,7 @@ class GaitBuilder:
                     )
                     try:
                         if (
-                            self._clears_terrain(bowed, leg, clearance)
+                            self.clears_terrain(bowed, [leg], clearance)
                             and self.body_clearance(bowed, [leg]) >= SELF_CLEARANCE
                         ):
                             return bowed
@@ -676,11 +658,12 @@ class GaitBuilder:
             where, f"{LEGS[leg]} cannot swing clear of the terrain to x = {target[0]:.3f} m"
         )
 
-    def _clears_terrain(self, piece: FeetMove, leg: int, clearance: float) -> bool:
-        """Whether a swing's foot and leg clear the terrain (see :meth:`swing_piece`)."""
+    def clears_terrain(self, piece: FeetMove, legs: list[int], clearance: float) -> bool:
+        """Whether moving feet clear the terrain by ``clearance`` (:meth:`clearance_of`) and
+        their legs by LEG_TERRAIN_CLEARANCE (:meth:`leg_clearance`)."""
         return (
             self.clearance_of(piece, clearance) <= 0.0
-            and self.leg_clearance(piece, [leg]) >= LEG_TERRAIN_CLEARANCE
+            and self.leg_clearance(piece, legs) >= LEG_TERRAIN_CLEARANCE
         )
 
     def move_joints(

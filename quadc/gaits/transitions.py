@@ -30,7 +30,7 @@ from quadc.configurations import (
     stance_height,
 )
 from quadc.exceptions import JointLimitError, UnreachableError
-from quadc.gaits.builder import LEG_TERRAIN_CLEARANCE, GaitBuilder, GaitError
+from quadc.gaits.builder import GaitBuilder, GaitError
 from quadc.gaits.climbing import EDGE_MARGIN
 from quadc.gaits.motion import FeetMove, JointMove, Piece, Stance
 from quadc.ik import Knee, check_leg_limits, knee_flip, leg_ik
@@ -388,12 +388,8 @@ def feet_in_the_air(
             high = max(float(start[2]), float(target[2]))
             moves[leg] = (target, high - float(start[2]) + lift, high - float(target[2]) + lift)
         piece = FeetMove(b.stance, moves, gait=gait)
-        legs = list(targets)
         try:
-            if (
-                b.clearance_of(piece, clearance) <= 0.0
-                and b.leg_clearance(piece, legs) >= LEG_TERRAIN_CLEARANCE
-            ):
+            if b.clears_terrain(piece, list(targets), clearance):
                 return piece
         except (UnreachableError, JointLimitError) as err:
             raise GaitError(
