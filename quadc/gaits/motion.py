@@ -25,6 +25,7 @@ from numba import njit
 
 from quadc.ik import solve_legs
 from quadc.robot import LEGS, Robot, cross, pitch_quat, quat_to_matrix
+from quadc.terrain import _find
 
 
 @dataclass(frozen=True)
@@ -198,15 +199,8 @@ class SurfaceNormals:
 
 @njit(cache=True)
 def _piece_normal(starts: np.ndarray, normals: np.ndarray, x: float) -> np.ndarray:
-    """:class:`SurfaceNormals` at one x (not NaN)."""
-    lo, hi = 0, starts.size
-    while lo < hi:  # the first piece starting after x
-        mid = (lo + hi) // 2
-        if starts[mid] <= x:
-            lo = mid + 1
-        else:
-            hi = mid
-    return normals[min(max(lo - 1, 0), starts.size - 1)]
+    """:class:`SurfaceNormals` at one x (not NaN): the terrain's own piece search."""
+    return normals[_find(starts, x, True)]
 
 
 @njit(cache=True)
