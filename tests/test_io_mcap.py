@@ -28,7 +28,6 @@ from quadc.io.mcap import (
     _CdrWriter,
     _state_json,
     _state_texts,
-    _string_message,
     _string_messages,
     _trajectory_message,
     mcap_bytes,
@@ -176,7 +175,13 @@ def test_batched_encodings_are_the_per_sample_ones(traj: Trajectory) -> None:
     stamps = [stamp_ns(t) for t in traj.time.tolist()]
     velocity = np.gradient(traj.joints, axis=0)
     assert _state_texts(traj) == [_state_json(traj, k) for k in range(traj.n)]
-    assert _string_messages(["", "é", "abc"]) == [_string_message(t) for t in ("", "é", "abc")]
+    texts = ["", "é", "abc"]
+    encoded = []
+    for text in texts:  # as ROS 2 encodes a std_msgs/String
+        cdr = _CdrWriter()
+        cdr.string(text)
+        encoded.append(cdr.bytes())
+    assert _string_messages(texts) == encoded
     # The JointTrajectory point by point, as ROS 2 encodes it.
     cdr = _CdrWriter()
     cdr.header(0, "")

@@ -309,12 +309,6 @@ class _CdrReader:
             raise _CdrError(f"{len(self.data) - self.pos} unexpected trailing bytes")
 
 
-def _string_message(text: str) -> bytes:
-    cdr = _CdrWriter()
-    cdr.string(text)
-    return cdr.bytes()
-
-
 def _stamp_bytes(stamps_ns: np.ndarray) -> np.ndarray:
     """builtin_interfaces/Time (int32 sec, uint32 nanosec) of N stamps as (N, 8) bytes."""
     sec, nanosec = np.divmod(np.asarray(stamps_ns, dtype=np.int64), 1_000_000_000)
@@ -533,7 +527,7 @@ def _state_texts(traj: Trajectory) -> list[str]:
 
 
 def _string_messages(texts: list[str]) -> list[bytes]:
-    """std_msgs/String messages of many texts: :func:`_string_message`'s bytes."""
+    """std_msgs/String messages of texts: the CDR string (length with its NUL, UTF-8, NUL)."""
     out = []
     for text in texts:
         data = text.encode("utf-8")
@@ -636,7 +630,7 @@ def mcap_bytes(traj: Trajectory, robot: Robot) -> bytes:
     static = [(parent, child) for parent, child, _ in transforms.fixed]
     static_poses = np.stack([pose for _, _, pose in transforms.fixed])[None]
     once = [
-        (TOPIC_ROBOT_DESCRIPTION, _string_message(robot.urdf_text)),
+        (TOPIC_ROBOT_DESCRIPTION, _string_messages([robot.urdf_text])[0]),
         (TOPIC_TF_STATIC, _tf_messages(np.array([start]), static, static_poses)[0]),
         (TOPIC_JOINT_TRAJECTORY, _trajectory_message(stamps, traj.joints, command_velocity)),
     ]

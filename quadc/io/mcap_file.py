@@ -57,12 +57,6 @@ class _Chunk:
         self.size += len(record)
 
 
-def _record_bytes(record: Schema | Channel) -> bytes:
-    builder = RecordBuilder()
-    record.write(builder)
-    return builder.end()
-
-
 def _message_index(channel_id: int, entries: list[tuple[int, int]]) -> bytes:
     """A MessageIndex record: (log_time, offset in the chunk) of a channel's messages."""
     pairs = np.asarray(entries, dtype="<u8").tobytes()
@@ -102,7 +96,7 @@ class McapFile:
         """Register a schema; returns its id (1, 2, ...)."""
         schema = Schema(id=len(self._schemas) + 1, data=data, encoding=encoding, name=name)
         self._schemas.append(schema)
-        self._chunk.add_record(_record_bytes(schema))
+        self._chunk.add_record(self._records(schema))
         self._maybe_close_chunk()
         return schema.id
 
@@ -118,7 +112,7 @@ class McapFile:
             metadata=metadata,
         )
         self._channels.append(channel)
-        self._chunk.add_record(_record_bytes(channel))
+        self._chunk.add_record(self._records(channel))
         self._maybe_close_chunk()
         return channel.id
 
