@@ -233,38 +233,38 @@ def _find(x0: np.ndarray, v: float, right: bool) -> int:
     return min(max(lo - 1, 0), x0.size - 1)
 
 
-@njit(cache=True, error_model="numpy")  # x / 0 is inf, as in NumPy
-def _value(i: int, x: float, a: np.ndarray, b: np.ndarray, x0: np.ndarray, x1: np.ndarray) -> float:
-    """Piece i's value at x: from ``a`` at its ``x0`` to ``b`` at its ``x1``, linear (a level
-    piece exactly ``a``); NaN at NaN."""
-    if math.isnan(x):
-        return math.nan
-    u = (x - x0[i]) / (x1[i] - x0[i]) if a[i] != b[i] else 0.0
-    return a[i] * (1.0 - u) + b[i] * u
-
-
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _lookup(
     x: np.ndarray, a: np.ndarray, b: np.ndarray, x0: np.ndarray, x1: np.ndarray, right: bool
 ) -> np.ndarray:
-    """:func:`_value` at the piece holding each x (the one starting at x when ``right``, the
-    one ending there otherwise)."""
+    """:func:`_interpolate` at the piece holding each x (the one starting at x when ``right``,
+    the one ending there otherwise); NaN at NaN."""
     out = np.empty(x.size)
     for k in range(x.size):
-        i = _find(x0, x[k], right) if not math.isnan(x[k]) else 0
-        out[k] = _value(i, x[k], a, b, x0, x1)
+        if math.isnan(x[k]):
+            out[k] = math.nan
+            continue
+        i = _find(x0, x[k], right)
+        u = (x[k] - x0[i]) / (x1[i] - x0[i]) if a[i] != b[i] else 0.0
+        out[k] = a[i] * (1.0 - u) + b[i] * u
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")  # x / 0 is inf, as in NumPy
 def _interpolate(
     idx: np.ndarray, x: np.ndarray, a: np.ndarray, b: np.ndarray, x0: np.ndarray, x1: np.ndarray
 ) -> np.ndarray:
-    """:func:`_value` of piece ``idx[k]`` at ``x[k]``. Compiled: the planner asks for a few
+    """Piece ``idx[k]``'s value at ``x[k]``: from ``a`` at its ``x0`` to ``b`` at its ``x1``,
+    linear (a level piece exactly ``a``); NaN at NaN. Compiled: the planner asks for a few
     points at a time, thousands of times."""
     out = np.empty(x.size)
     for k in range(x.size):
-        out[k] = _value(idx[k], x[k], a, b, x0, x1)
+        i = idx[k]
+        if math.isnan(x[k]):
+            out[k] = math.nan
+            continue
+        u = (x[k] - x0[i]) / (x1[i] - x0[i]) if a[i] != b[i] else 0.0
+        out[k] = a[i] * (1.0 - u) + b[i] * u
     return out
 
 
