@@ -69,6 +69,9 @@ STONE_DENSITY = 1.0
 FLOOR_MARGIN = 0.1
 
 _EPS = 1e-12
+#: How far the terrain's top polyline (:attr:`Terrain.top_profile`) reaches beyond the course's
+#: ends [m].
+PROFILE_REACH = 10.0
 
 
 @dataclass(frozen=True)
@@ -482,6 +485,17 @@ class Terrain:
             ValueError: some x is NaN.
         """
         return _out(np.isin(self._kind, kinds)[self._categorical_index(x)])
+
+    @cached_property
+    def top_profile(self) -> np.ndarray:
+        """The terrain's top (:meth:`top`) as a polyline of (x, z) vertices (P, 2) [m]: along
+        each piece of the profile, vertical at every edge, level for :data:`PROFILE_REACH`
+        before the course and after its end."""
+        x0 = np.clip(self._x0, -PROFILE_REACH, self.end_x + PROFILE_REACH)
+        x1 = np.clip(self._x1, -PROFILE_REACH, self.end_x + PROFILE_REACH)
+        return np.stack(
+            [np.column_stack([x0, x1]).ravel(), np.column_stack(self._t).ravel()], axis=1
+        )
 
     def is_hole(self, x: np.typing.ArrayLike) -> np.ndarray:
         """True where there is no surface to stand on (inside a gap, [x0, x0 + width))."""

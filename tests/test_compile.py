@@ -227,6 +227,16 @@ FOUND = {
     # lifted beside the body brought its thigh 0.4 mm into the body's box: swings now keep
     # their thighs and shanks clear of the body, bowing their path sideways if they must.
     "thigh_into_the_body_up_steep_stairs": "{type: stairs, steps: 2, rise: 0.203, run: 0.312}",
+    # Up three steep steps, the front feet on the landing and LH still on the first tread,
+    # the CoM carried forward for LH's swing brought the hind wheels 22 mm into the riser
+    # ahead of them: the planner measured a wheel only against the tread below its centre.
+    # It now measures the body against the terrain's profile and sets the CoM further back
+    # in the support triangle.
+    "hind_wheels_into_a_riser_up_steep_stairs": "{type: stairs, steps: 3, rise: 0.203, run: 0.344}",
+    # Up four steep steps, RF stepping just past a riser with its knee backward laid its shank
+    # across the riser's edge, however high the foot rose: a swing that cannot clear the
+    # terrain now tries the nudged footholds, as a leg meeting the terrain does.
+    "shank_across_a_riser_up_steep_stairs": "{type: stairs, steps: 4, rise: 0.203, run: 0.312}",
 }
 
 

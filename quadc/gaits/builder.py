@@ -57,6 +57,14 @@ _VALIDATE = np.linspace(0.0, 1.0, 65)
 #: Least gap the planner leaves between the walking body (its underside, its wheels) and the
 #: terrain's top [m]; the checker counts 2 mm as resting.
 BODY_CLEARANCE = 0.02
+#: Least gap any walking piece may leave between the body (its box, its wheels) and the
+#: terrain [m]; a piece that comes nearer is refused. BODY_CLEARANCE is what the body's pitch
+#: aims for; this is the floor, above the checker's 2 mm of resting.
+BODY_TERRAIN_FLOOR = 0.005
+#: How far back a body shift's CoM target moves when the body would meet the terrain [m]:
+#: up steep stairs, the front feet on a landing and a hind foot three treads down, the CoM
+#: carried forward brings the hind wheels into the riser ahead of them.
+BODY_SHIFT_BACK = 0.03
 #: Least gap the planner leaves between a thigh or shank and the terrain [m].
 LEG_TERRAIN_CLEARANCE = 0.0005
 #: Least gap the planner leaves between a thigh or shank and the body or a wheel [m]; the
@@ -92,7 +100,7 @@ class GaitError(InfeasibleError):
 
 
 class LegTerrainError(GaitError):
-    """A leg other than its foot would meet the terrain."""
+    """A leg other than its foot, or the body, would meet the terrain."""
 
 
 @dataclass(frozen=True)
@@ -189,7 +197,7 @@ class GaitBuilder:
 
     def validate(self, piece: Piece, where: str = "") -> None:
         """Raise GaitError unless a piece stays in reach, in the joint limits and clear of the
-        terrain with every thigh and shank."""
+        terrain with every thigh and shank and with the body."""
         x = float(piece.start.base[0])
         where = where or f"x = {x:.3f} m ({piece.gait})"
         try:
@@ -200,6 +208,11 @@ class GaitBuilder:
         if clearance < LEG_TERRAIN_CLEARANCE:
             raise LegTerrainError(
                 where, f"a thigh or shank comes within {clearance * 1000:.1f} mm of the terrain"
+            )
+        clearance = self.body_terrain_clearance(piece)
+        if clearance < BODY_TERRAIN_FLOOR:
+            raise LegTerrainError(
+                where, f"the body comes within {clearance * 1000:.1f} mm of the terrain"
             )
 
     def leg_clearance(self, piece: Piece, legs: Iterable[int]) -> float:
@@ -306,6 +319,41 @@ class GaitBuilder:
                         at_j.rows(near),
                     )
                 worst = min(worst, float(gap.min()))
+        return worst
+
+    def body_terrain_clearance(self, piece: Piece) -> float:
+        """Smallest gap between the body (its box and its wheels) and the terrain's top along a
+        piece that does not rest on the wheels [m], in the x–z profile; negative inside.
+
+        Exact for a polyline terrain: the wheels' centres and the box's lower corners against
+        the terrain's top polyline (less the wheel radius), and the polyline's vertices (the
+        edges' corners) against the box.
+        """
+        if piece.start.body_contact or piece.end.body_contact:
+            return np.inf
+        kin, _ = self._kinematics(piece, _CLEARANCE)
+        r = self.robot
+        base = kin.positions["base"]
+        rot = kin.rotations["base"]
+        half = r.body_size / 2
+        lower = np.array([[-half[0], 0.0, -half[2]], [half[0], 0.0, -half[2]]])
+        corners = base[:, None, :] + np.einsum("nij,kj->nki", rot, lower)
+        wheels = kin.wheels()
+        points = np.concatenate([wheels, corners], axis=1).reshape(-1, 3)[:, [0, 2]]
+        radius = np.tile(np.r_[np.full(4, r.wheel_radius), 0.0, 0.0], base.shape[0])
+        profile = self.terrain.top_profile
+        distance = _segment_point_distance(profile[:-1], profile[1:], points).min(axis=0)
+        inside = points[:, 1] < self.terrain.top(points[:, 0])
+        worst = float((np.where(inside, -distance, distance) - radius).min())
+        # The box's signed distance at the profile's vertices, in the base frame.
+        near = profile[np.abs(profile[:, 0] - base[:, 0].mean()) < 2.0 * half[0] + 0.5]
+        if near.size:
+            world = np.zeros((near.shape[0], 3))
+            world[:, [0, 2]] = near
+            local = np.einsum("nji,nkj->nki", rot, world[None] - base[:, None, :])[..., [0, 2]]
+            q = np.abs(local) - half[[0, 2]]
+            sdf = np.linalg.norm(np.maximum(q, 0.0), axis=-1) + np.minimum(q.max(axis=-1), 0.0)
+            worst = min(worst, float(sdf.min()))
         return worst
 
     @cached_property
@@ -462,6 +510,7 @@ class GaitBuilder:
         want = self.margin
         target = np.array([desired_x, 0.0])
         best: tuple[float, list[Piece]] | None = None  # (torque, pieces) of balanced options
+        met: float | None = None  # the body's gap to the terrain where a trial met it [m]
         for _ in range(12):
             try:
                 com_xy = inset_point(feet_xy, target, want)
@@ -482,6 +531,12 @@ class GaitBuilder:
                 trial.solve(self.robot)
                 shift = self.body_move(self.stance, base, pitch, gait=gait)
                 pieces = motion(shift.end)
+                clear = min(self.body_terrain_clearance(p) for p in [shift, *pieces])
+                if clear < BODY_TERRAIN_FLOOR:
+                    # The body would meet the terrain: the CoM further back in the triangle.
+                    met = clear
+                    target[0] -= BODY_SHIFT_BACK
+                    continue
                 worst = min((self.balance_of(p, support).margin for p in pieces), default=np.inf)
                 torque = max((self.tripod_torque_fraction(p, support) for p in pieces), default=0.0)
             except (UnreachableError, JointLimitError) as err:
@@ -497,6 +552,13 @@ class GaitBuilder:
             want += max(self.margin - worst, 0.0) + 0.002
             if torque > PLAN_TORQUE_FRACTION:
                 want += 0.01
+        if best is None and met is not None:
+            raise LegTerrainError(
+                where,
+                f"every body position over the support feet brings the body within "
+                f"{met * 1000:.1f} mm of the terrain while {', '.join(LEGS[k] for k in lifted)} "
+                "is lifted",
+            )
         if best is None or best[0] > PLAN_TORQUE_FRACTION_MAX:
             raise GaitError(
                 where,
@@ -654,7 +716,7 @@ class GaitBuilder:
                 raise GaitError(where, problem)
             lift += 0.03
             land += 0.03
-        raise GaitError(
+        raise LegTerrainError(
             where, f"{LEGS[leg]} cannot swing clear of the terrain to x = {target[0]:.3f} m"
         )
 

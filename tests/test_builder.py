@@ -1,0 +1,131 @@
+"""The gait builder's measure of the body against the terrain, held to a brute-force one, and
+the terrain's top polyline it measures against."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from quadc.compiler import initial_stance
+from quadc.gaits.builder import GaitBuilder
+from quadc.mission import parse_mission
+from quadc.terrain import Terrain
+from tests.tables import packaged_robot
+
+#: A doorsill whose face stands 0.37 m ahead of the body's centre at the start, then stairs.
+COURSE = """schema_version: 1
+terrain:
+  - {type: flat, length: 0.37}
+  - {type: doorsill, height: 0.2, depth: 0.3}
+  - {type: flat, length: 0.4}
+  - {type: slope, length: 0.8, angle_deg: 20}
+"""
+
+
+@pytest.fixture(scope="module")
+def builder() -> GaitBuilder:
+    mission = parse_mission(COURSE, "sill.yaml")
+    terrain = Terrain.from_mission(mission)
+    robot = packaged_robot()
+    return GaitBuilder(robot, terrain, initial_stance(robot, terrain, mission), 0.03)
+
+
+def _brute_clearance(b: GaitBuilder, base: np.ndarray, pitch: float) -> tuple[float, bool]:
+    """Gap between the body's outline (wheel circles, box) and the terrain by dense sampling
+    of both [m], and whether they overlap."""
+    r = b.robot
+    c, s = np.cos(pitch), np.sin(pitch)
+
+    def world(local: np.ndarray) -> np.ndarray:  # (x, z) in the base frame → world
+        return base[[0, 2]] + np.column_stack(
+            [c * local[:, 0] + s * local[:, 1], -s * local[:, 0] + c * local[:, 1]]
+        )
+
+    t = np.linspace(0.0, 2.0 * np.pi, 720, endpoint=False)
+    shapes = [
+        world(
+            np.column_stack([w[0] + r.wheel_radius * np.cos(t), w[2] + r.wheel_radius * np.sin(t)])
+        )
+        for w in r.wheel_in_base
+    ]
+    hx, _, hz = r.body_size / 2
+    u = np.linspace(-1.0, 1.0, 721)
+    box = np.concatenate(
+        [np.column_stack([u * hx, np.full_like(u, z)]) for z in (-hz, hz)]
+        + [np.column_stack([np.full_like(u, x), u * hz]) for x in (-hx, hx)]
+    )
+    shapes.append(world(box))
+    outline = np.concatenate(shapes)
+    xs = np.linspace(base[0] - 0.6, base[0] + 0.6, 2401)
+    top = b.terrain.top(xs)
+    surface = [np.column_stack([xs, top])]
+    for e in b.terrain.edges:  # the faces, sampled too
+        if abs(e.x - base[0]) < 0.6:
+            zs = np.linspace(e.z_low, e.z_high, 401)
+            surface.append(np.column_stack([np.full_like(zs, e.x), zs]))
+    terrain = np.concatenate(surface)
+    gap = float(
+        min(
+            np.linalg.norm(outline[i : i + 500, None] - terrain[None], axis=-1).min()
+            for i in range(0, outline.shape[0], 500)
+        )
+    )
+    overlap = bool((outline[:, 1] < b.terrain.top(outline[:, 0]) - 1e-9).any())
+    return gap, overlap
+
+
+#: (body x, height, pitch [deg], feet moved along x). The sill's face is at x = 0.37 m, its
+#: top 0.2 m high; the front wheel's centre is 0.22 m ahead of the base and 0.12 m below it.
+POSES = [
+    (0.0, 0.40, 0.0, 0.0),  # clear above everything: the wheels over the floor
+    (0.09, 0.28, 0.0, 0.0),  # the front wheel 1 cm from the face, beside it
+    (0.10, 0.36, 0.0, 0.0),  # ... above the sill's corner, diagonally
+    (0.11, 0.36, 0.0, 0.0),
+    (0.04, 0.27, 0.0, 0.0),  # the box's front underside 1 cm over the sill's top
+    (0.06, 0.29, 4.0, 0.0),  # ... pitched nose-down
+    (0.12, 0.30, 0.0, 0.0),  # the front wheel into the face
+    (1.25, 0.30, -20.0, 1.25),  # on the slope, parallel to it
+    (1.25, 0.30, -5.0, 1.25),  # ... the rear wheels into it
+]
+
+
+@pytest.mark.parametrize(("x", "z", "pitch_deg", "feet_dx"), POSES)
+def test_the_bodys_clearance_is_the_exact_gap_to_the_terrain(builder, x, z, pitch_deg, feet_dx):
+    b = builder
+    base = np.array([x, 0.0, z])
+    pitch = np.radians(pitch_deg)
+    feet = np.array([b.foot_on_ground(leg, b.stance.feet[leg, 0] + feet_dx) for leg in range(4)])
+    stance = b.stance.with_(base=base, pitch=pitch, feet=feet)
+    piece = b.body_move(stance, base, pitch, gait="walking")  # at rest in that pose
+    measured = b.body_terrain_clearance(piece)
+    gap, overlap = _brute_clearance(b, base, pitch)
+    if overlap:
+        assert measured < 0.0
+    else:
+        assert measured == pytest.approx(gap, abs=1.5e-3)
+
+
+def test_the_poses_above_meet_the_sill_and_miss_it(builder):
+    """The poses above are not all on one side: some overlap the terrain, some clear it."""
+    results = [
+        _brute_clearance(builder, np.array([x, 0.0, z]), np.radians(p))[1] for x, z, p, _ in POSES
+    ]
+    assert any(results) and not all(results)
+
+
+def test_a_body_resting_on_its_wheels_is_not_measured(builder):
+    b = builder
+    stance = b.stance.with_(body_contact=True)
+    piece = b.body_move(stance, stance.base, stance.pitch, gait="crawling")
+    assert b.body_terrain_clearance(piece) == np.inf
+
+
+def test_the_top_profile_is_the_terrains_top():
+    terrain = Terrain.from_mission(parse_mission(COURSE, "sill.yaml"))
+    profile = terrain.top_profile
+    assert np.all(np.diff(profile[:, 0]) >= 0.0)
+    xs = np.linspace(-1.0, terrain.end_x + 1.0, 4001)
+    assert np.allclose(np.interp(xs, profile[:, 0], profile[:, 1]), terrain.top(xs), atol=1e-3)
+    faces = {e.x for e in terrain.edges}
+    vertical = profile[1:][np.diff(profile[:, 0]) == 0.0]
+    assert faces <= set(vertical[:, 0])
