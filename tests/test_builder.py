@@ -3,11 +3,13 @@ the terrain's top polyline it measures against."""
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
 
 from quadc.compiler import initial_stance
-from quadc.gaits.builder import GaitBuilder
+from quadc.gaits.builder import GaitBuilder, _region_distances
 from quadc.mission import parse_mission
 from quadc.terrain import Terrain
 from tests.tables import packaged_robot
@@ -129,3 +131,23 @@ def test_the_top_profile_is_the_terrains_top():
     faces = {e.x for e in terrain.edges}
     vertical = profile[1:][np.diff(profile[:, 0]) == 0.0]
     assert faces <= set(vertical[:, 0])
+
+
+def test_the_region_distance_is_the_distance_to_the_terrain():
+    terrain = Terrain.from_mission(parse_mission(COURSE, "sill.yaml"))
+    profile = terrain.top_profile
+    rng = np.random.default_rng(5)
+    points = np.column_stack([rng.uniform(0.2, 1.9, 400), rng.uniform(-0.05, 0.45, 400)])
+    # The polyline sampled every 0.1 mm along its length, verticals included.
+    dense = np.concatenate(
+        [
+            np.linspace(a, b, 1 + int(np.ceil(np.hypot(*(b - a)) / 1e-4)))
+            for a, b in itertools.pairwise(profile)
+            if abs(a[0] - 1.0) < 2.0
+        ]
+    )
+    brute = np.array([np.linalg.norm(dense - p, axis=1).min() for p in points])
+    inside = points[:, 1] < terrain.top(points[:, 0])
+    assert inside.any() and not inside.all()
+    measured = _region_distances(points, profile)
+    assert np.allclose(measured, np.where(inside, -brute, brute), atol=1e-4)

@@ -237,6 +237,13 @@ FOUND = {
     # across the riser's edge, however high the foot rose: a swing that cannot clear the
     # terrain now tries the nudged footholds, as a leg meeting the terrain does.
     "shank_across_a_riser_up_steep_stairs": "{type: stairs, steps: 4, rise: 0.203, run: 0.312}",
+    # Up steep stairs, a front foot lifting off 3 cm behind a riser rose beside it and grazed
+    # its corner (1.7 mm inside, between samples of the foot's width) after it had cleared
+    # the tread: a swing now keeps 4 mm from the terrain, measured exactly, between lifting
+    # off and coming down.
+    "foot_grazing_a_riser_up_steep_stairs": "{type: gap, width: 0.065}\n"
+    "  - {type: flat, length: 1.5}\n"
+    "  - {type: stairs, steps: 4, rise: 0.183, run: 0.25}",
 }
 
 

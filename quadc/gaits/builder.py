@@ -12,11 +12,13 @@ over the support triangle of the three other feet at every point of that motion.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np
+from numba import njit
 
 from quadc.check.collision import pair_bounds, pair_distances
 from quadc.check.geometry import RobotGeometry
@@ -65,6 +67,9 @@ BODY_TERRAIN_FLOOR = 0.005
 #: up steep stairs, the front feet on a landing and a hind foot three treads down, the CoM
 #: carried forward brings the hind wheels into the riser ahead of them.
 BODY_SHIFT_BACK = 0.03
+#: Least gap a swinging foot keeps to the terrain between lifting off and coming down [m]:
+#: the checker's contact tolerance (2 mm) and as much again.
+FREE_FOOT_CLEARANCE = 0.004
 #: Least gap the planner leaves between a thigh or shank and the terrain [m].
 LEG_TERRAIN_CLEARANCE = 0.0005
 #: Least gap the planner leaves between a thigh or shank and the body or a wheel [m]; the
@@ -88,6 +93,75 @@ def _segment_point_distance(a: np.ndarray, b: np.ndarray, p: np.ndarray) -> np.n
     length2 = np.maximum((ab * ab).sum(axis=-1), 1e-18)
     t = np.clip((ap * ab).sum(axis=-1) / length2, 0.0, 1.0)
     return np.linalg.norm(ap - t[..., None] * ab, axis=-1)
+
+
+@njit(cache=True)
+def _region_distance(x: float, z: float, profile: np.ndarray) -> float:
+    """Signed distance from (x, z) to the region below a polyline of vertices (P, 2) sorted by
+    x, vertical where two share an x [m]: negative inside (below the polyline's top at x, the
+    higher side at a vertical)."""
+    near = np.inf
+    top = -np.inf
+    for q in range(profile.shape[0] - 1):
+        ax, az = profile[q, 0], profile[q, 1]
+        ux, uz = profile[q + 1, 0] - ax, profile[q + 1, 1] - az
+        length2 = ux * ux + uz * uz
+        t = 0.0
+        if length2 > 0.0:
+            t = min(max(((x - ax) * ux + (z - az) * uz) / length2, 0.0), 1.0)
+        dx, dz = x - ax - t * ux, z - az - t * uz
+        near = min(near, math.sqrt(dx * dx + dz * dz))
+        if ux > 0.0 and ax <= x <= ax + ux:
+            top = max(top, az + (x - ax) * uz / ux)
+    return -near if z < top else near
+
+
+@njit(cache=True)
+def _region_distances(points: np.ndarray, profile: np.ndarray) -> np.ndarray:
+    """:func:`_region_distance` of points (K, 2) (K,) [m]."""
+    out = np.empty(points.shape[0])
+    for k in range(points.shape[0]):
+        out[k] = _region_distance(points[k, 0], points[k, 1], profile)
+    return out
+
+
+@njit(cache=True)
+def _body_profile_gap(
+    base: np.ndarray,
+    pitch: np.ndarray,
+    local: np.ndarray,
+    radius: np.ndarray,
+    half: np.ndarray,
+    profile: np.ndarray,
+) -> float:
+    """Smallest gap between a body and the region below a polyline in the x–z plane [m],
+    negative where they overlap, over M poses.
+
+    The body is the union of discs (centres ``local`` (K, 2) in the base frame, radii (K,);
+    radius 0 for a point) and the box of half size ``half`` (x, z) about the base. For each
+    pose (base (M, 3), pitch (M,), REP-103), the discs' centres against the region
+    (:func:`_region_distance`) and the polyline's vertices against the box (its signed
+    distance). Exact for convex shapes against a polyline region: their nearest points are
+    vertices of one of them, or a disc's centre's foot on a segment.
+    """
+    worst = np.inf
+    for i in range(base.shape[0]):
+        c = math.cos(pitch[i])
+        s = math.sin(pitch[i])
+        bx = base[i, 0]
+        bz = base[i, 2]
+        for j in range(local.shape[0]):
+            x = bx + c * local[j, 0] + s * local[j, 1]
+            z = bz - s * local[j, 0] + c * local[j, 1]
+            worst = min(worst, _region_distance(x, z, profile) - radius[j])
+        for q in range(profile.shape[0]):
+            dx = profile[q, 0] - bx
+            dz = profile[q, 1] - bz
+            u = abs(c * dx - s * dz) - half[0]
+            w = abs(s * dx + c * dz) - half[1]
+            outside = math.sqrt(max(u, 0.0) ** 2 + max(w, 0.0) ** 2)
+            worst = min(worst, outside + min(max(u, w), 0.0))
+    return worst
 
 
 class GaitError(InfeasibleError):
@@ -325,36 +399,23 @@ class GaitBuilder:
         """Smallest gap between the body (its box and its wheels) and the terrain's top along a
         piece that does not rest on the wheels [m], in the x–z profile; negative inside.
 
-        Exact for a polyline terrain: the wheels' centres and the box's lower corners against
-        the terrain's top polyline (less the wheel radius), and the polyline's vertices (the
-        edges' corners) against the box.
+        Exact for a polyline terrain (:func:`_body_profile_gap`). Only pieces that move the body
+        are measured: one that holds it (a swing, a joint move) holds it where the move before
+        it was measured.
         """
-        if piece.start.body_contact or piece.end.body_contact:
+        if not isinstance(piece, BodyMove) or piece.start.body_contact or piece.end.body_contact:
             return np.inf
-        kin, _ = self._kinematics(piece, _CLEARANCE)
+        base, pitch = piece.body_path(_CLEARANCE)
+        return _body_profile_gap(base, pitch, *self._body_outline, self.terrain.top_profile)
+
+    @cached_property
+    def _body_outline(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The body in the base frame's x–z plane: the wheels' centres and the box's lower
+        corners (6, 2), their radii (6,) and the box's half size (2,) [m]."""
         r = self.robot
-        base = kin.positions["base"]
-        rot = kin.rotations["base"]
-        half = r.body_size / 2
-        lower = np.array([[-half[0], 0.0, -half[2]], [half[0], 0.0, -half[2]]])
-        corners = base[:, None, :] + np.einsum("nij,kj->nki", rot, lower)
-        wheels = kin.wheels()
-        points = np.concatenate([wheels, corners], axis=1).reshape(-1, 3)[:, [0, 2]]
-        radius = np.tile(np.r_[np.full(4, r.wheel_radius), 0.0, 0.0], base.shape[0])
-        profile = self.terrain.top_profile
-        distance = _segment_point_distance(profile[:-1], profile[1:], points).min(axis=0)
-        inside = points[:, 1] < self.terrain.top(points[:, 0])
-        worst = float((np.where(inside, -distance, distance) - radius).min())
-        # The box's signed distance at the profile's vertices, in the base frame.
-        near = profile[np.abs(profile[:, 0] - base[:, 0].mean()) < 2.0 * half[0] + 0.5]
-        if near.size:
-            world = np.zeros((near.shape[0], 3))
-            world[:, [0, 2]] = near
-            local = np.einsum("nji,nkj->nki", rot, world[None] - base[:, None, :])[..., [0, 2]]
-            q = np.abs(local) - half[[0, 2]]
-            sdf = np.linalg.norm(np.maximum(q, 0.0), axis=-1) + np.minimum(q.max(axis=-1), 0.0)
-            worst = min(worst, float(sdf.min()))
-        return worst
+        half = r.body_size[[0, 2]] / 2
+        local = np.concatenate([r.wheel_in_base[:, [0, 2]], [-half, half * [1.0, -1.0]]])
+        return local, np.array([r.wheel_radius] * 4 + [0.0, 0.0]), half
 
     @cached_property
     def _corners(self) -> np.ndarray:
@@ -408,15 +469,18 @@ class GaitBuilder:
 
         The moving foot spheres must never dip into the terrain's top (under their whole
         footprint), and must clear it by ``clearance`` once they are more than a foot radius
-        (plus 2 cm) away, horizontally, from where they lifted off and where they land.
+        (plus 2 cm) away, horizontally, from where they lifted off and where they land; between
+        lifting off and coming down they keep FREE_FOOT_CLEARANCE from it (exactly, in the x–z
+        profile).
         """
         sigma = np.linspace(0.0, 1.0, 61)
         feet = piece.foot_paths(sigma)
+        r = self.robot.foot_radius
         worst = -np.inf
         for leg in np.flatnonzero(piece.moving):
             path = feet[:, leg]
             away = np.minimum(np.abs(path[:, 0] - path[0, 0]), np.abs(path[:, 0] - path[-1, 0]))
-            far = away > self.robot.foot_radius + 0.02
+            far = away > r + 0.02
             # Away from its footholds a foot clears the top (sand's rim, the largest stone);
             # at them it may sink to the loaded surface it stands on.
             short = np.where(
@@ -425,6 +489,14 @@ class GaitBuilder:
                 -FOOTHOLD_TOLERANCE - self.sphere_gap(path, self.terrain.height),
             )
             worst = max(worst, float(short.max()))
+            # Once clear of the terrain, the foot stays clear until it comes down to land:
+            # rising beside a riser it must not graze the riser's corner (the checker takes a
+            # free foot within its contact tolerance for one resting on the terrain).
+            gap = _region_distances(path[:, [0, 2]], self.terrain.top_profile) - r
+            clear = np.flatnonzero(gap > FREE_FOOT_CLEARANCE)
+            if clear.size:
+                between = gap[clear[0] : clear[-1] + 1]
+                worst = max(worst, FREE_FOOT_CLEARANCE - float(between.min()))
         return worst
 
     def sphere_gap(self, centres: np.ndarray, surface=None) -> np.ndarray:

@@ -119,6 +119,12 @@ class Piece:
     def _evaluate(self, robot: Robot, sigma: np.ndarray) -> PathPoints:  # pragma: no cover
         raise NotImplementedError
 
+    def body_path(self, sigma: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Base position (M, 3) and pitch (M,) at σ, without the legs: the body stays where
+        it starts unless the piece moves it."""
+        m = np.asarray(sigma).shape[0]
+        return np.tile(self.start.base, (m, 1)), np.full(m, self.start.pitch)
+
     def flags(self, sigma: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Loaded feet (M, 4) and body resting (M,) at σ: a moving foot is loaded only at the
         ends where it touches (σ = 0, 1); the body rests in between only if it rests at both.
@@ -290,6 +296,9 @@ class BodyMove(Piece):
         )
         feet, joints = self._solve(robot, np.array([1.0]))
         self.end = self.end.with_(feet=feet[0], joints=joints[0])
+
+    def body_path(self, sigma: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return self._pose(sigma)
 
     def _pose(self, sigma: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         s = _smooth(sigma)
