@@ -241,6 +241,13 @@ FOUND = {
     # its corner (1.7 mm inside, between samples of the foot's width) after it had cleared
     # the tread: a swing now keeps 4 mm from the terrain, measured exactly, between lifting
     # off and coming down.
+    # Crawling to a stones case, the front feet's footholds were held back by its edge to 12 cm
+    # ahead of their hips; lifting them over the case by 5 cm there took LF_HFE past its stop.
+    # Phase 4 now accepts down to 3 cm of clearance where 5 cm is beyond the legs' range.
+    "front_feet_near_their_hips_before_a_stones_case": "{type: sand, length: 1.051, "
+    "height: 0.113, sink: 0.0}\n"
+    "  - {type: flat, length: 1.5}\n"
+    "  - {type: stones, length: 1.5, height: 0.072, stone_size: 0.032, seed: 294}",
     "foot_grazing_a_riser_up_steep_stairs": "{type: gap, width: 0.065}\n"
     "  - {type: flat, length: 1.5}\n"
     "  - {type: stairs, steps: 4, rise: 0.183, run: 0.25}",

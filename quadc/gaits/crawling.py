@@ -48,6 +48,10 @@ CRAWL_NEAR = 0.2
 STONE_LOW = 0.5
 #: Clearance of the feet in phase 4 over the worst-case top [m].
 FEET_CLEARANCE = 0.05
+#: ... and the least accepted where that is beyond the legs' range [m]: a front foot that
+#: crosses onto a case from close behind its edge (its foothold held back by the edge) rises
+#: near its hip, where the sprawled thigh meets its HFE stop.
+FEET_CLEARANCE_LEAST = 0.03
 
 
 def _lift_height(b: GaitBuilder, x0: float, x1: float) -> float:
@@ -215,7 +219,17 @@ def crawl_to(b: GaitBuilder, goal_x: float, stride: float = CRAWL_STRIDE) -> Non
             if fx is None:
                 raise GaitError(where, f"{LEGS[leg]} has no safe foothold ahead")
             targets[leg] = _aim(b, leg, fx)
-        b.add(feet_in_the_air(b, targets, where, gait="crawling", clearance=FEET_CLEARANCE), where)
+        b.add(
+            feet_in_the_air(
+                b,
+                targets,
+                where,
+                gait="crawling",
+                clearance=FEET_CLEARANCE,
+                least=FEET_CLEARANCE_LEAST,
+            ),
+            where,
+        )
         z_lift = max(_lift_height(b, x, x_new), float(b.stance.base[2]) + 0.02)
         rest_z, rest_pitch = resting_pose(b, x_new)
         b.move_body(np.array([x, 0.0, z_lift]), 0.0, gait="crawling", body_contact=False)
@@ -228,6 +242,7 @@ __all__ = [
     "CRAWL_NEAR",
     "CRAWL_STRIDE",
     "FEET_CLEARANCE",
+    "FEET_CLEARANCE_LEAST",
     "crawl_to",
     "rest_positions",
 ]

@@ -374,12 +374,31 @@ def feet_in_the_air(
     *,
     gait: str,
     clearance: float = RESTING_FEET_CLEARANCE,
+    least: float | None = None,
 ) -> FeetMove:
     """All the given feet to their targets at once, through the air, while the body rests.
 
     The lift is the least that clears the terrain's top (the largest stone, the sand's rim)
-    by ``clearance`` along the way, and the thighs and shanks clear it too.
+    by ``clearance`` along the way, and the thighs and shanks clear it too. Where that lift
+    is beyond the legs' reach or joint ranges, the clearance asked drops by a centimetre at a
+    time down to ``least`` (default: ``clearance``).
     """
+    least = clearance if least is None else least
+    while True:
+        try:
+            return _through_the_air(b, targets, where, gait, clearance)
+        except (UnreachableError, JointLimitError) as err:
+            if clearance - 0.01 < least - 1e-9:
+                raise GaitError(
+                    where, f"the feet cannot move through the air clear of the terrain: {err}"
+                ) from err
+            clearance -= 0.01
+
+
+def _through_the_air(
+    b: GaitBuilder, targets: dict[int, np.ndarray], where: str, gait: str, clearance: float
+) -> FeetMove:
+    """:func:`feet_in_the_air` at one clearance; raises the legs' reach and limit errors."""
     lift = clearance + 0.01
     for _ in range(20):
         moves = {}
@@ -388,13 +407,8 @@ def feet_in_the_air(
             high = max(float(start[2]), float(target[2]))
             moves[leg] = (target, high - float(start[2]) + lift, high - float(target[2]) + lift)
         piece = FeetMove(b.stance, moves, gait=gait)
-        try:
-            if b.clears_terrain(piece, list(targets), clearance):
-                return piece
-        except (UnreachableError, JointLimitError) as err:
-            raise GaitError(
-                where, f"the feet cannot move through the air clear of the terrain: {err}"
-            ) from err
+        if b.clears_terrain(piece, list(targets), clearance):
+            return piece
         lift += 0.015
     raise GaitError(where, "the feet cannot move through the air clear of the terrain")
 
