@@ -127,6 +127,38 @@ def _apply(rotation: np.ndarray, vector: np.ndarray) -> np.ndarray:
     return np.einsum("nij,j->ni", rotation, vector)
 
 
+@njit(cache=True)
+def _com(
+    pos: np.ndarray,
+    rot: np.ndarray,
+    pos_rows: np.ndarray,
+    rot_rows: np.ndarray,
+    masses: np.ndarray,
+    levers: np.ndarray,
+    total_mass: float,
+) -> np.ndarray:
+    """Centre of mass (N, 3) of bodies b at positions ``pos[pos_rows[b]]`` (N, 3) and rotations
+    ``rot[rot_rows[b]]`` (N, 3, 3), their centres ``levers[b]`` in their frames [m].
+
+    The same bits as summing ``mass * (position + np.einsum("nij,j->ni", rotation, lever))``
+    over the bodies in order: einsum adds a 3-term product as (x0 + x2) + x1.
+    """
+    n = pos.shape[1]
+    out = np.zeros((n, 3))
+    for b in range(masses.shape[0]):
+        p = pos[pos_rows[b]]
+        r = rot[rot_rows[b]]
+        v0, v1, v2 = levers[b, 0], levers[b, 1], levers[b, 2]
+        m = masses[b]
+        for k in range(n):
+            for i in range(3):
+                out[k, i] += m * (p[k, i] + ((r[k, i, 0] * v0 + r[k, i, 2] * v2) + r[k, i, 1] * v1))
+    for k in range(n):
+        for i in range(3):
+            out[k, i] /= total_mass
+    return out
+
+
 def quat_to_matrix(quat_xyzw: np.ndarray) -> np.ndarray:
     """Rotation matrices (N, 3, 3) of unit quaternions (N, 4) in x, y, z, w order."""
     q = np.ascontiguousarray(np.asarray(quat_xyzw, dtype=float).reshape(-1, 4))
@@ -224,6 +256,9 @@ class Kinematics:
     positions: dict[str, np.ndarray]
     rotations: dict[str, np.ndarray]
     axes: dict[str, np.ndarray] = field(default_factory=dict)
+    #: The arrays :func:`_chain_poses` returned (link positions, rotations), which the
+    #: dictionaries are views of, when these poses came from :meth:`Robot.kinematics`.
+    chain: tuple[np.ndarray, np.ndarray] | None = field(default=None, compare=False, repr=False)
 
     def feet(self) -> np.ndarray:
         """Foot centres (N, 4, 3), legs in :data:`LEGS` order [m]."""
@@ -451,7 +486,7 @@ class Robot:
                 axes[self.legs[leg].joints[j]] = world_axes[3 * i + j]
             positions[f"{leg}_FOOT"] = pos[5 + 5 * i]
             rotations[f"{leg}_FOOT"] = rot[3 + 3 * i]
-        return Kinematics(positions, rotations, axes)
+        return Kinematics(positions, rotations, axes, chain=(pos, rot))
 
     @cached_property
     def _chain(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -476,13 +511,33 @@ class Robot:
         return np.stack([rot[3 + 3 * i] for i in range(4)], axis=1)
 
     def com(self, kin: Kinematics) -> np.ndarray:
-        """Centre of mass (N, 3) of the whole robot [m]."""
-        total = np.zeros_like(kin.positions["base"])
-        for name, mass in self._body_mass.items():
-            total += mass * (
-                kin.positions[name] + _apply(kin.rotations[name], self._body_com[name])
-            )
-        return total / self.mass
+        """Centre of mass (N, 3) of the whole robot [m], compiled (:func:`_com`)."""
+        masses, levers, pos_rows, rot_rows = self._com_bodies
+        if kin.chain is not None:
+            pos, rot = kin.chain
+        else:
+            names = list(self._body_mass)
+            pos = np.stack([kin.positions[name] for name in names])
+            rot = np.stack([kin.rotations[name] for name in names])
+            pos_rows = rot_rows = np.arange(len(names))
+        return _com(pos, rot, pos_rows, rot_rows, masses, levers, self.mass)
+
+    @cached_property
+    def _com_bodies(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The moving bodies' masses (B,) and centres in their frames (B, 3), and the rows of
+        their frames in :func:`_chain_poses`' positions and rotations (B,), body order."""
+        pos_rows, rot_rows = [0], [0]
+        for i in range(len(LEGS)):
+            pos_rows += [2 + 5 * i + j for j in range(3)]
+            rot_rows += [1 + 3 * i + j for j in range(3)]
+        names = [f"{leg}_{kind}" for leg in LEGS for kind in LINK_KINDS[:3]]
+        assert list(self._body_mass) == ["base", *names]  # the rows above are in this order
+        return (
+            np.array(list(self._body_mass.values())),
+            np.array(list(self._body_com.values())),
+            np.array(pos_rows),
+            np.array(rot_rows),
+        )
 
     def body_coms(self, kin: Kinematics) -> dict[str, tuple[float, np.ndarray]]:
         """Mass [kg] and world centre of mass (N, 3) of each moving body."""

@@ -109,6 +109,26 @@ def test_compiled_kinematics_equal_the_numpy_chain(robot):
         assert np.array_equal(one.feet()[k], alone.feet()[0])
 
 
+def test_the_compiled_com_is_numpys_sum_bit_for_bit(robot):
+    """The CoM is compiled; it has the bits of NumPy's sum over the bodies (the planner's
+    decisions, and with them every table, rest on them), from the chain's arrays or from the
+    link dictionaries alone."""
+    from quadc.robot import Kinematics
+
+    for n, seed in ((1, 3), (17, 4), (500, 5)):
+        base, quat, joints = _random_states(robot, n, seed)
+        kin = robot.kinematics(base, quat, joints)
+        total = np.zeros((n, 3))
+        for name, mass in robot._body_mass.items():
+            lever = np.einsum("nij,j->ni", kin.rotations[name], robot._body_com[name])
+            total += mass * (kin.positions[name] + lever)
+        expected = total / robot.mass
+        assert np.array_equal(robot.com(kin), expected)
+        plain = Kinematics(kin.positions, kin.rotations, kin.axes)
+        assert plain.chain is None
+        assert np.array_equal(robot.com(plain), expected)
+
+
 def _mujoco():
     spec = mujoco.MjSpec.from_file(str(URDF))
     spec.compiler.fusestatic = False
