@@ -248,6 +248,17 @@ FOUND = {
     "height: 0.113, sink: 0.0}\n"
     "  - {type: flat, length: 1.5}\n"
     "  - {type: stones, length: 1.5, height: 0.072, stone_size: 0.032, seed: 294}",
+    # Flipping a knee beside the first riser of a flight (after a doorsill), the leg's sweep
+    # passed its foot 0.3 mm from the riser's corner; in a sand case (after stones), 1.7 mm
+    # over the sand: a flip's sweep was held against the terrain by its thigh and shank only.
+    # The foot keeps 4 mm now, as a swinging one does.
+    "foot_past_a_riser_on_a_knee_flip": "{type: doorsill, height: 0.094, depth: 0.302}\n"
+    "  - {type: flat, length: 1.5}\n"
+    "  - {type: stairs, steps: 4, rise: 0.152, run: 0.274}",
+    "foot_past_a_case_wall_on_a_knee_flip": "{type: stones, length: 1.0, height: 0.065, "
+    "stone_size: 0.022, seed: 28}\n"
+    "  - {type: flat, length: 1.5}\n"
+    "  - {type: sand, length: 1.568, height: 0.091, sink: 0.026}",
     "foot_grazing_a_riser_up_steep_stairs": "{type: gap, width: 0.065}\n"
     "  - {type: flat, length: 1.5}\n"
     "  - {type: stairs, steps: 4, rise: 0.183, run: 0.25}",

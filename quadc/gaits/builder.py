@@ -52,6 +52,8 @@ PLAN_TORQUE_FRACTION_MAX = 0.95
 _PROBE = np.linspace(0.0, 1.0, 17)
 #: Samples at which the legs' clearance of the terrain is measured along a piece.
 _CLEARANCE = np.linspace(0.0, 1.0, 25)
+#: Samples at which a foot's gap to the terrain is measured along a joint-space move.
+_FOOT_GRID = np.linspace(0.0, 1.0, 129)
 #: Samples at which a piece is checked for reach and joint limits before it is accepted.
 _VALIDATE = np.linspace(0.0, 1.0, 65)
 
@@ -288,6 +290,16 @@ class GaitBuilder:
             raise LegTerrainError(
                 where, f"the body comes within {clearance * 1000:.1f} mm of the terrain"
             )
+
+    def foot_clearance(self, piece: Piece, legs: Iterable[int]) -> float:
+        """Smallest gap between the legs' foot spheres and the terrain's top along a piece [m],
+        exactly in the x–z profile, on a grid fine enough (:data:`_FOOT_GRID`) that a foot
+        swept past an edge's corner between two points comes no nearer than a millimetre
+        less."""
+        kin, _ = self._kinematics(piece, _FOOT_GRID)
+        feet = kin.feet()[:, list(legs)].reshape(-1, 3)[:, [0, 2]]
+        gap = _region_distances(np.ascontiguousarray(feet), self.terrain.top_profile)
+        return float(gap.min()) - self.robot.foot_radius
 
     def leg_clearance(self, piece: Piece, legs: Iterable[int]) -> float:
         """Smallest gap between the legs' thighs and shanks and the terrain along a piece [m].
@@ -819,6 +831,7 @@ class GaitBuilder:
 
 
 __all__ = [
+    "FREE_FOOT_CLEARANCE",
     "PLAN_MARGIN_EXTRA",
     "SWING_CLEARANCE",
     "Balance",

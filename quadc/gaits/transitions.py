@@ -30,7 +30,7 @@ from quadc.configurations import (
     stance_height,
 )
 from quadc.exceptions import JointLimitError, UnreachableError
-from quadc.gaits.builder import GaitBuilder, GaitError
+from quadc.gaits.builder import FREE_FOOT_CLEARANCE, GaitBuilder, GaitError
 from quadc.gaits.climbing import EDGE_MARGIN
 from quadc.gaits.motion import FeetMove, JointMove, Piece, Stance
 from quadc.ik import Knee, check_leg_limits, knee_flip, leg_ik
@@ -175,7 +175,10 @@ def _flip_candidate(
         move = JointMove(
             current, target, kin.feet()[0], knees, start_joints=current.solve(b.robot), **label
         )
-        if b.leg_clearance(move, [leg]) < LEG_CLEARANCE:
+        if (
+            b.leg_clearance(move, [leg]) < LEG_CLEARANCE
+            or b.foot_clearance(move, [leg]) < FREE_FOOT_CLEARANCE
+        ):
             return None
         pieces.append(move)
         current = move.end
