@@ -152,7 +152,7 @@ def build_pieces(mission: Mission, terrain: Terrain, robot: Robot, plan: Plan) -
             assert action.configuration is not None  # the planner sets it for switches
             switch_configuration(b, action.configuration, where)
         elif action.kind == "to_sprawling":
-            to_sprawling(b, where)
+            to_sprawling(b, where, action.x)
         elif action.kind == "crawl":
             crawl_to(b, action.x)
         elif action.kind == "from_sprawling":

@@ -242,8 +242,10 @@ FOUND = {
     # the tread: a swing now keeps 4 mm from the terrain, measured exactly, between lifting
     # off and coming down.
     # Crawling to a stones case, the front feet's footholds were held back by its edge to 12 cm
-    # ahead of their hips; lifting them over the case by 5 cm there took LF_HFE past its stop.
-    # Phase 4 now accepts down to 3 cm of clearance where 5 cm is beyond the legs' range.
+    # ahead of their hips (the walk had ended 2.5 cm past the plan's x for the switch to
+    # sprawling); lifting them over the case by 5 cm there took LF_HFE past its stop. The body
+    # now moves back to the plan's x before it goes down, and phase 4 accepts down to 3 cm of
+    # clearance where 5 cm is beyond the legs' range (a 0.079 m case of 0.039 m stones).
     "front_feet_near_their_hips_before_a_stones_case": "{type: sand, length: 1.051, "
     "height: 0.113, sink: 0.0}\n"
     "  - {type: flat, length: 1.5}\n"
@@ -252,6 +254,10 @@ FOUND = {
     # passed its foot 0.3 mm from the riser's corner; in a sand case (after stones), 1.7 mm
     # over the sand: a flip's sweep was held against the terrain by its thigh and shank only.
     # The foot keeps 4 mm now, as a swinging one does.
+    "front_feet_near_their_hips_before_high_stones": "{type: sand, length: 0.97, "
+    "height: 0.099, sink: 0.0}\n"
+    "  - {type: flat, length: 1.5}\n"
+    "  - {type: stones, length: 1.067, height: 0.079, stone_size: 0.039, seed: 677}",
     "foot_past_a_riser_on_a_knee_flip": "{type: doorsill, height: 0.094, depth: 0.302}\n"
     "  - {type: flat, length: 1.5}\n"
     "  - {type: stairs, steps: 4, rise: 0.152, run: 0.274}",

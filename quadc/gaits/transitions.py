@@ -284,7 +284,7 @@ def _step_feet(b: GaitBuilder, targets: np.ndarray, where: str, configuration: s
         )
 
 
-def to_sprawling(b: GaitBuilder, where: str) -> None:
+def to_sprawling(b: GaitBuilder, where: str, latest: float = math.inf) -> None:
     """outward_standing → sprawling (Fig. 9), without a foot ever sliding.
 
     The feet step out a little beyond the hips (:data:`SPREAD`), the body goes straight down
@@ -293,9 +293,17 @@ def to_sprawling(b: GaitBuilder, where: str) -> None:
     body. The paper slides the feet out while lowering and calls the sliding harmful; stepping
     them all the way out on three loaded legs would put half the weight on a leg reaching far
     from its hip.
+
+    A body that walked past ``latest`` (the plan's x: the last steps land where they can)
+    first moves back to it on its four feet. Further forward, the sprawled front feet, held
+    back by the case's edge, would stand too near their hips to be lifted onto the case.
     """
     if b.stance.configuration != Configuration.OUTWARD.value:
         raise GaitError(where, "sprawling is reached from outward_standing only (Fig. 7)")
+    if b.stance.base[0] > latest:
+        back = b.stance.base.copy()
+        back[0] = latest
+        b.move_body(back, b.stance.pitch, gait="transition", configuration="switching")
     b.events.append((float(b.stance.base[0]), "switch to sprawling"))
     x = float(b.stance.base[0])
     _step_feet(b, _spread(b, x, where), where, Configuration.OUTWARD.value)
