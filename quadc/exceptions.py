@@ -180,9 +180,13 @@ class UnreachableError(InfeasibleError):
         self.reach = reach
         self.context = context
         target = ", ".join(f"{v:+.4f}" for v in self.target_in_hip)
+        if math.isnan(self.distance):  # nearer the HAA axis than the hip's lateral offset
+            need = "lies nearer the hip's abduction axis than the leg's sideways offset"
+        else:
+            need = f"needs a leg span of {self.distance:.4f} m"
         text = (
-            f"{leg}: foot target ({target}) m from the hip needs a leg span of "
-            f"{self.distance:.4f} m; the leg reaches {reach[0]:.4f}..{reach[1]:.4f} m"
+            f"{leg}: foot target ({target}) m from the hip {need}; the leg reaches "
+            f"{reach[0]:.4f}..{reach[1]:.4f} m"
         )
         if context:
             text = f"{context}: {text}"

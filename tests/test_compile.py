@@ -10,6 +10,7 @@ from quadc.check import run_checks
 from quadc.compiler import compile_mission
 from quadc.exceptions import CapabilityError
 from quadc.gaits import crawling
+from quadc.gaits.builder import GaitError
 from quadc.io.csv import csv_bytes, parse_csv
 from quadc.mission import parse_mission
 from quadc.summary import configuration_sequence
@@ -184,6 +185,19 @@ def test_a_mission_beyond_reach_fails_naming_the_segment():
     with pytest.raises(CapabilityError) as info:
         compile_mission(parse_mission(text, "high.yaml"))
     assert "terrain.1 (doorsill)" in str(info.value) and "high.yaml:4" in str(info.value)
+
+
+def test_a_body_that_cannot_rest_on_its_wheels_fails_naming_where():
+    """Stones 0.3 m after a gap: where the robot would go down onto its wheels, its hind pair
+    hangs over the gap. A clear refusal naming x, not a leg target of NaN span."""
+    text = (
+        "schema_version: 1\nterrain:\n  - {type: flat, length: 1.2}\n"
+        "  - {type: gap, width: 0.15}\n  - {type: flat, length: 0.3}\n"
+        "  - {type: stones, length: 1.11, height: 0.076, stone_size: 0.028, seed: 191}\n"
+        "  - {type: flat, length: 1.5}\n"
+    )
+    with pytest.raises(GaitError, match=r"x = 1\.440 m: the body cannot rest on its wheels"):
+        compile_mission(parse_mission(text, "gap_then_stones.yaml"))
 
 
 #: Courses the property test (tests/test_capability_property.py) once found infeasible.

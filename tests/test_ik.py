@@ -71,8 +71,9 @@ def test_unreachable_target_names_the_leg_target_and_reach():
     assert "LF" in text and "-0.6500" in text and "0.6000" in text
     with pytest.raises(UnreachableError):  # inside the shortest fold: the KFE stop
         leg_ik(geo, [0.0, geo.lateral, -0.05], Knee.BACKWARD)
-    with pytest.raises(UnreachableError):  # inside the lateral offset
+    with pytest.raises(UnreachableError) as info:  # inside the lateral offset
         leg_ik(geo, [0.0, 0.01, 0.0], Knee.BACKWARD)
+    assert "nan" not in str(info.value) and "sideways offset" in str(info.value)
     with pytest.raises(UnreachableError):
         leg_ik(geo, [np.nan, 0.0, -0.4], Knee.BACKWARD)
 

@@ -552,14 +552,17 @@ class GaitBuilder:
                 if self.pieces
                 else self.body_move(self.stance, base, pitch, gait=gait)
             )
-        piece = self.body_move(
-            self.stance,
-            base,
-            pitch,
-            gait=gait,
-            configuration=configuration,
-            body_contact=body_contact,
-        )
+        try:
+            piece = self.body_move(
+                self.stance,
+                base,
+                pitch,
+                gait=gait,
+                configuration=configuration,
+                body_contact=body_contact,
+            )
+        except (UnreachableError, JointLimitError) as err:
+            raise GaitError(f"x = {float(self.stance.base[0]):.3f} m ({gait})", str(err)) from err
         return self.add(piece)
 
     def shift_for(

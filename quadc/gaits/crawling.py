@@ -116,7 +116,7 @@ def _wheel_intrusion(b: GaitBuilder, x: np.ndarray) -> np.ndarray:
             deepest = np.where(
                 inside, np.maximum(deepest, np.minimum(centre - lo, hi - centre)), deepest
             )
-    worst[near] = deepest
+    worst[near] = np.where(np.isfinite(pitch), deepest, np.inf)  # no rest over a gap
     return worst
 
 
@@ -231,7 +231,7 @@ def crawl_to(b: GaitBuilder, goal_x: float, stride: float = CRAWL_STRIDE) -> Non
             where,
         )
         z_lift = max(_lift_height(b, x, x_new), float(b.stance.base[2]) + 0.02)
-        rest_z, rest_pitch = resting_pose(b, x_new)
+        rest_z, rest_pitch = resting_pose(b, x_new, where)
         b.move_body(np.array([x, 0.0, z_lift]), 0.0, gait="crawling", body_contact=False)
         b.move_body(np.array([x_new, 0.0, z_lift]), 0.0, gait="crawling", body_contact=False)
         b.move_body(np.array([x_new, 0.0, rest_z]), rest_pitch, gait="crawling", body_contact=True)

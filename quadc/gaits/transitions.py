@@ -307,7 +307,7 @@ def to_sprawling(b: GaitBuilder, where: str, latest: float = math.inf) -> None:
     b.events.append((float(b.stance.base[0]), "switch to sprawling"))
     x = float(b.stance.base[0])
     _step_feet(b, _spread(b, x, where), where, Configuration.OUTWARD.value)
-    rest_z, rest_pitch = resting_pose(b, x)
+    rest_z, rest_pitch = resting_pose(b, x, where)
     b.move_body(
         np.array([x, 0.0, rest_z]),
         rest_pitch,
@@ -441,7 +441,8 @@ def resting_poses(b: GaitBuilder, x: np.ndarray) -> tuple[np.ndarray, np.ndarray
 
     Each pair of wheels rests its rims on the ground under it (on a corner, over an edge),
     looked for where the wheels are once the body has pitched (a few centimetres from where
-    they would be level): a fixed point, found by iterating to a micro-radian.
+    they would be level): a fixed point, found by iterating to a micro-radian. NaN where one
+    pair of wheels would hang over a gap: the body cannot rest there.
     """
     x = np.asarray(x, dtype=float)
     wheels = b.robot.wheel_in_base
@@ -459,9 +460,12 @@ def resting_poses(b: GaitBuilder, x: np.ndarray) -> tuple[np.ndarray, np.ndarray
 
     pitch = np.zeros(x.shape)
     going = np.ones(x.shape, dtype=bool)
+    hangs = np.zeros(x.shape, dtype=bool)
     for _ in range(50):
         hf, hh = supports(pitch)
-        new = np.arcsin((hh - hf) / span)
+        with np.errstate(invalid="ignore"):  # a drop deeper than the span: no rest
+            new = np.arcsin((hh - hf) / span)
+        hangs |= np.isnan(new)
         going &= np.abs(new - pitch) >= 1e-6
         if not going.any():
             break
@@ -471,12 +475,22 @@ def resting_poses(b: GaitBuilder, x: np.ndarray) -> tuple[np.ndarray, np.ndarray
     # The rims' lowest points are hf, hh: the wheels' centres are a radius above them, and the
     # base is the centres' offset, turned by the pitch, above those.
     r = b.robot.wheel_radius
-    return (hf + hh) / 2 + r + (drop - r) * np.cos(pitch), pitch
+    z = (hf + hh) / 2 + r + (drop - r) * np.cos(pitch)
+    return np.where(hangs, np.nan, z), np.where(hangs, np.nan, pitch)
 
 
-def resting_pose(b: GaitBuilder, x: float) -> tuple[float, float]:
-    """Base height and pitch of the body resting on its wheels with its centre at x."""
+def resting_pose(b: GaitBuilder, x: float, where: str = "") -> tuple[float, float]:
+    """Base height and pitch of the body resting on its wheels with its centre at x.
+
+    Raises:
+        GaitError: a pair of wheels would hang over a gap there.
+    """
     z, pitch = resting_poses(b, np.array([x]))
+    if not np.isfinite(pitch[0]):
+        raise GaitError(
+            where or f"x = {x:.3f} m",
+            "the body cannot rest on its wheels here: a pair of them would hang over a gap",
+        )
     return float(z[0]), float(pitch[0])
 
 
