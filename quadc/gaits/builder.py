@@ -72,8 +72,9 @@ BODY_SHIFT_BACK = 0.03
 #: Least gap a swinging foot keeps to the terrain between lifting off and coming down [m]:
 #: the checker's contact tolerance (2 mm) and as much again.
 FREE_FOOT_CLEARANCE = 0.004
-#: Least gap the planner leaves between a thigh or shank and the terrain [m].
-LEG_TERRAIN_CLEARANCE = 0.0005
+#: Least gap the planner leaves between a thigh or shank and the terrain [m]: room for the
+#: servos' tracking error (0.5 mm let a shank brush a tread's nose in MuJoCo on steep stairs).
+LEG_TERRAIN_CLEARANCE = 0.005
 #: Least gap the planner leaves between a thigh or shank and the body or a wheel [m]; the
 #: checker fails any overlap.
 SELF_CLEARANCE = 0.001
