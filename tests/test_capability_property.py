@@ -22,8 +22,9 @@ from quadc.mission import parse_mission
 from quadc.terrain import Terrain
 from tests.tables import packaged_robot
 
-#: Courses per run: each compiles in 10-30 s. ``QUADC_PROPERTY_EXAMPLES=50`` explores more.
-EXAMPLES = int(os.environ.get("QUADC_PROPERTY_EXAMPLES", "4"))
+#: Courses per run: each compiles and checks in 2-8 s. ``QUADC_PROPERTY_EXAMPLES=80`` (and
+#: ``HYPOTHESIS_PROFILE=dev``, random draws) explores more.
+EXAMPLES = int(os.environ.get("QUADC_PROPERTY_EXAMPLES", "12"))
 
 CAP = capability(packaged_robot())
 
