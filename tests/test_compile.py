@@ -272,6 +272,14 @@ FOUND = {
     "height: 0.099, sink: 0.0}\n"
     "  - {type: flat, length: 1.5}\n"
     "  - {type: stones, length: 1.067, height: 0.079, stone_size: 0.039, seed: 677}",
+    # Down a second steep flight (3 steps of 0.193/0.272 m, after another), LF would step from
+    # the first tread to the second while the hind feet stood on the landing: no body pose
+    # reached both. A step whose foothold is out of reach now tries the far end of the tread
+    # the foot stands on first.
+    "a_front_foot_two_treads_below_the_hind_feet": "{type: stairs, steps: 3, rise: -0.193, "
+    "run: 0.272}\n"
+    "  - {type: flat, length: 1.5}\n"
+    "  - {type: stairs, steps: 3, rise: -0.193, run: 0.272}",
     "foot_past_a_riser_on_a_knee_flip": "{type: doorsill, height: 0.094, depth: 0.302}\n"
     "  - {type: flat, length: 1.5}\n"
     "  - {type: stairs, steps: 4, rise: 0.152, run: 0.274}",

@@ -174,14 +174,46 @@ def _step(
             _step_to(b, leg, target_x, params, knee_rule, before_swing, where)
             return
         except GaitError as err:
-            if not nudge and not isinstance(err, LegTerrainError):
-                raise
-            # A nudged foothold that does not work either: undo what it added, try the next.
+            # A foothold that does not work: undo what it added, try the next.
             del b.pieces[mark[0] :], b.events[mark[2] :]
             b.stance = mark[1]
+            if not nudge and not isinstance(err, LegTerrainError):
+                _step_short(b, leg, intervals, chosen, params, knee_rule, before_swing, err)
+                return
             first = first or err
     assert first is not None  # the un-nudged foothold was tried
     raise first
+
+
+#: Least length of the shorter step :func:`_step_short` tries [m].
+SHORT_STEP = 0.03
+
+
+def _step_short(
+    b: GaitBuilder,
+    leg: int,
+    intervals: list[tuple[float, float]],
+    chosen: float,
+    params: WalkParams,
+    knee_rule: bool,
+    before_swing: callable | None,  # type: ignore[valid-type]
+    err: GaitError,
+) -> None:
+    """Where the foothold chosen is out of the body's reach, a shorter step: to the far end of
+    the safe stretch the foot stands on. Down steep stairs a front foot would otherwise step
+    two treads below the hind feet, still on the landing; the shorter step stays on its tread
+    until they follow. Raises ``err`` if there is no such step or it fails too."""
+    current = float(b.stance.feet[leg, 0])
+    ends = [x1 for x0, x1 in intervals if x0 - 1e-9 <= current <= x1 + 1e-9]
+    if not ends or not current + SHORT_STEP <= ends[0] <= chosen - SHORT_STEP:
+        raise err
+    mark = (len(b.pieces), b.stance, len(b.events))
+    try:
+        _step_to(b, leg, ends[0], params, knee_rule, before_swing, err.where)
+    except GaitError:
+        del b.pieces[mark[0] :], b.events[mark[2] :]
+        b.stance = mark[1]
+        raise err from None
 
 
 def _step_to(
