@@ -265,6 +265,15 @@ class GaitBuilder:
         )
 
     # -- pieces -----------------------------------------------------------------------------
+    def mark(self) -> tuple[int, Stance, int]:
+        """Where the plan is now, for :meth:`undo`."""
+        return len(self.pieces), self.stance, len(self.events)
+
+    def undo(self, mark: tuple[int, Stance, int]) -> None:
+        """Take back every piece and event added since ``mark``."""
+        del self.pieces[mark[0] :], self.events[mark[2] :]
+        self.stance = mark[1]
+
     def add(self, piece: Piece, where: str = "") -> Piece:
         """Append a piece after checking its reach, joint limits and legs' terrain clearance."""
         self.validate(piece, where)

@@ -124,7 +124,7 @@ def _cycle_with_backtracking(
     second (servo-held legs flex), and alternating the sides cancels that instead of letting
     the heading drift by ~0.6° a cycle.
     """
-    saved = (len(b.pieces), b.stance, len(b.events))
+    saved = b.mark()
     first: GaitError | None = None
     orders = [tuple(_MIRROR[leg] for leg in o) for o in CYCLE_ORDERS] if mirrored else CYCLE_ORDERS
     for order in orders:
@@ -134,9 +134,7 @@ def _cycle_with_backtracking(
             return
         except GaitError as err:
             first = first or err
-            del b.pieces[saved[0] :]
-            b.stance = saved[1]
-            del b.events[saved[2] :]
+            b.undo(saved)
     assert first is not None  # at least one order was tried
     raise first
 
@@ -169,14 +167,12 @@ def _step(
             continue
         if nudge and not current - 0.01 <= target_x <= current + params.max_step:
             continue
-        mark = (len(b.pieces), b.stance, len(b.events))
+        mark = b.mark()
         try:
             _step_to(b, leg, target_x, params, knee_rule, before_swing, where)
             return
         except GaitError as err:
-            # A foothold that does not work: undo what it added, try the next.
-            del b.pieces[mark[0] :], b.events[mark[2] :]
-            b.stance = mark[1]
+            b.undo(mark)  # a foothold that does not work: try the next
             if not nudge and not isinstance(err, LegTerrainError):
                 _step_short(b, leg, intervals, chosen, params, knee_rule, before_swing, err)
                 return
@@ -207,12 +203,11 @@ def _step_short(
     ends = [x1 for x0, x1 in intervals if x0 - 1e-9 <= current <= x1 + 1e-9]
     if not ends or not current + SHORT_STEP <= ends[0] <= chosen - SHORT_STEP:
         raise err
-    mark = (len(b.pieces), b.stance, len(b.events))
+    mark = b.mark()
     try:
         _step_to(b, leg, ends[0], params, knee_rule, before_swing, err.where)
     except GaitError:
-        del b.pieces[mark[0] :], b.events[mark[2] :]
-        b.stance = mark[1]
+        b.undo(mark)
         raise err from None
 
 
