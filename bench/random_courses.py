@@ -48,7 +48,7 @@ def packed_text(obstacles: list[str], flats: list[float]) -> str:
 
 
 def draw(n: int, seed_value: int, packed: bool) -> list[str]:
-    """n course texts, the same ones for the same seed."""
+    """Up to n different course texts, the same ones for the same seed."""
     if packed:
         strategy = st.builds(
             packed_text,
@@ -104,8 +104,9 @@ def main(argv: list[str]) -> None:
     parser.add_argument("--simulate", action="store_true", help="replay clean tables in MuJoCo")
     args = parser.parse_args(argv)
     outcomes: Counter[str] = Counter()
+    courses = draw(args.n, args.seed, args.packed)
     with tempfile.TemporaryDirectory() as tmp:
-        for k, text in enumerate(draw(args.n, args.seed, args.packed)):
+        for k, text in enumerate(courses):
             obstacles = [line.strip()[2:] for line in text.splitlines()[4::2]]
             start = time.perf_counter()
             try:
@@ -128,7 +129,11 @@ def main(argv: list[str]) -> None:
             print(f"{k:3d} {seconds:5.1f} s  {outcome:<13} {' | '.join(obstacles)}")
             if detail:
                 print(f"      {detail[:300]}")
-    print(", ".join(f"{count} {what}" for what, count in outcomes.most_common()), f"of {args.n}")
+    # Hypothesis may draw a course twice; each is compiled once.
+    print(
+        ", ".join(f"{count} {what}" for what, count in outcomes.most_common()),
+        f"of {len(courses)} different courses",
+    )
 
 
 if __name__ == "__main__":
