@@ -298,16 +298,13 @@ class BodyMove(Piece):
         self.end = self.end.with_(feet=feet[0], joints=joints[0])
 
     def body_path(self, sigma: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        return self._pose(sigma)
-
-    def _pose(self, sigma: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         s = _smooth(sigma)
         base = self.start.base + np.outer(s, self._base_end - self.start.base)
         pitch = self.start.pitch + s * (self._pitch_end - self.start.pitch)
         return base, pitch
 
     def _ik(self, robot: Robot, sigma: np.ndarray, feet: np.ndarray) -> np.ndarray:
-        base, pitch = self._pose(sigma)
+        base, pitch = self.body_path(sigma)
         rot = quat_to_matrix(pitch_quat(pitch))
         feet_in_base = np.einsum("mji,mkj->mki", rot, feet - base[:, None, :])
         return solve_legs(robot, feet_in_base, self.start.knees, context=self.gait)
@@ -323,7 +320,7 @@ class BodyMove(Piece):
         """
         if self._turn_grid is None:
             sigma = _ROLL_GRID
-            _, pitch = self._pose(sigma)
+            _, pitch = self.body_path(sigma)
             feet = np.broadcast_to(self.start.feet, (sigma.size, 4, 3)).copy()
             turn = np.zeros((sigma.size, 4, 3))
             for _ in range(self._ROLL_ITERATIONS):
@@ -376,7 +373,7 @@ class BodyMove(Piece):
         return feet, self._ik(robot, sigma, feet)
 
     def _evaluate(self, robot: Robot, sigma: np.ndarray) -> PathPoints:
-        base, pitch = self._pose(sigma)
+        base, pitch = self.body_path(sigma)
         _, joints = self._solve(robot, sigma)
         contacts, body = self.flags(sigma)
         return PathPoints(base, pitch, joints, contacts, body)
@@ -458,14 +455,12 @@ class FeetMove(Piece):
         return feet
 
     def _evaluate(self, robot: Robot, sigma: np.ndarray) -> PathPoints:
-        m = sigma.shape[0]
         feet = self.foot_paths(sigma)
         rot = quat_to_matrix(self.start.quat[None])[0]
         feet_in_base = (feet - self.start.base) @ rot
         joints = solve_legs(robot, feet_in_base, self.knees, context=self.gait)
         contacts, body = self.flags(sigma)
-        base = np.tile(self.start.base, (m, 1))
-        return PathPoints(base, np.full(m, self.start.pitch), joints, contacts, body)
+        return PathPoints(*self.body_path(sigma), joints, contacts, body)
 
 
 class JointMove(Piece):
@@ -509,11 +504,9 @@ class JointMove(Piece):
 
     def _evaluate(self, robot: Robot, sigma: np.ndarray) -> PathPoints:
         s = _smooth(sigma)
-        m = s.shape[0]
         joints = self.q0 + np.outer(s, self.q1 - self.q0)
         contacts, body = self.flags(sigma)
-        base = np.tile(self.start.base, (m, 1))
-        return PathPoints(base, np.full(m, self.start.pitch), joints, contacts, body)
+        return PathPoints(*self.body_path(sigma), joints, contacts, body)
 
 
 def feet_world(robot: Robot, stance: Stance, joints: np.ndarray) -> np.ndarray:
