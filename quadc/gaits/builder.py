@@ -22,6 +22,7 @@ from numba import njit
 
 from quadc.check.collision import pair_bounds, pair_distances
 from quadc.check.geometry import RobotGeometry
+from quadc.check.kernels import _beyond_faces
 from quadc.exceptions import InfeasibleError, JointLimitError, UnreachableError
 from quadc.gaits.balance import inset_point
 from quadc.gaits.motion import BodyMove, FeetMove, JointMove, Piece, Stance, SurfaceNormals
@@ -144,8 +145,9 @@ def _body_profile_gap(
     radius 0 for a point) and the box of half size ``half`` (x, z) about the base. For each
     pose (base (M, 3), pitch (M,), REP-103), the discs' centres against the region
     (:func:`_region_distance`) and the polyline's vertices against the box (its signed
-    distance). Exact for convex shapes against a polyline region: their nearest points are
-    vertices of one of them, or a disc's centre's foot on a segment.
+    distance, by the checker's :func:`~quadc.check.kernels._beyond_faces`). Exact for convex
+    shapes against a polyline region: their nearest points are vertices of one of them, or a
+    disc's centre's foot on a segment.
     """
     worst = np.inf
     for i in range(base.shape[0]):
@@ -162,8 +164,8 @@ def _body_profile_gap(
             dz = profile[q, 1] - bz
             u = abs(c * dx - s * dz) - half[0]
             w = abs(s * dx + c * dz) - half[1]
-            outside = math.sqrt(max(u, 0.0) ** 2 + max(w, 0.0) ** 2)
-            worst = min(worst, outside + min(max(u, w), 0.0))
+            # The profile is the same across y: no face there bounds the box.
+            worst = min(worst, _beyond_faces(u, -np.inf, w))
     return worst
 
 
