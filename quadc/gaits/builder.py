@@ -309,9 +309,13 @@ class GaitBuilder:
         swept past an edge's corner between two points comes no nearer than a millimetre
         less."""
         kin, _ = self._kinematics(piece, _FOOT_GRID)
-        feet = kin.feet()[:, list(legs)].reshape(-1, 3)[:, [0, 2]]
-        gap = _region_distances(np.ascontiguousarray(feet), self.terrain.top_profile)
-        return float(gap.min()) - self.robot.foot_radius
+        return float(self.foot_gaps(kin.feet()[:, list(legs)].reshape(-1, 3)).min())
+
+    def foot_gaps(self, centres: np.ndarray) -> np.ndarray:
+        """Gaps (M,) between foot spheres at ``centres`` (M, 3) and the terrain's top, exactly
+        in the x–z profile (:func:`_region_distance`) [m]; negative inside."""
+        points = np.ascontiguousarray(centres[:, [0, 2]])
+        return _region_distances(points, self.terrain.top_profile) - self.robot.foot_radius
 
     def leg_clearance(self, piece: Piece, legs: Iterable[int]) -> float:
         """Smallest gap between the legs' thighs and shanks and the terrain along a piece [m].
@@ -499,12 +503,11 @@ class GaitBuilder:
         """
         sigma = np.linspace(0.0, 1.0, 61)
         feet = piece.foot_paths(sigma)
-        r = self.robot.foot_radius
         worst = -np.inf
         for leg in np.flatnonzero(piece.moving):
             path = feet[:, leg]
             away = np.minimum(np.abs(path[:, 0] - path[0, 0]), np.abs(path[:, 0] - path[-1, 0]))
-            far = away > r + 0.02
+            far = away > self.robot.foot_radius + 0.02
             # Away from its footholds a foot clears the top (sand's rim, the largest stone);
             # at them it may sink to the loaded surface it stands on.
             short = np.where(
@@ -516,7 +519,7 @@ class GaitBuilder:
             # Once clear of the terrain, the foot stays clear until it comes down to land:
             # rising beside a riser it must not graze the riser's corner (the checker takes a
             # free foot within its contact tolerance for one resting on the terrain).
-            gap = _region_distances(path[:, [0, 2]], self.terrain.top_profile) - r
+            gap = self.foot_gaps(path)
             clear = np.flatnonzero(gap > FREE_FOOT_CLEARANCE)
             if clear.size:
                 between = gap[clear[0] : clear[-1] + 1]
