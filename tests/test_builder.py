@@ -151,3 +151,33 @@ def test_the_region_distance_is_the_distance_to_the_terrain():
     assert inside.any() and not inside.all()
     measured = _region_distances(points, profile)
     assert np.allclose(measured, np.where(inside, -brute, brute), atol=1e-4)
+
+
+def test_a_foot_climbing_a_face_rises_straight_up_past_it_when_the_curve_comes_near():
+    from quadc.gaits.builder import RISING_FACE_GAP
+    from quadc.gaits.motion import FeetMove
+
+    mission = parse_mission(COURSE.replace("height: 0.2", "height: 0.12"), "sill.yaml")
+    terrain = Terrain.from_mission(mission)
+    robot = packaged_robot()
+    b = GaitBuilder(robot, terrain, initial_stance(robot, terrain, mission), 0.03)
+    r = b.robot.foot_radius
+    start_gap = 0.035  # between the standing foot sphere and the sill's face at x = 0.37
+    feet = b.stance.feet.copy()
+    feet[0] = b.foot_on_ground(0, 0.37 - r - start_gap)
+    stance = b.stance.with_(feet=feet)
+    target = np.array([0.47, feet[0, 1], 0.12 + r])
+    piece = b.swing_piece(stance, 0, target, gait="walking")
+    lift, land, _ = piece.shapes[0]
+    curve = FeetMove(stance, {0: (target, lift, land)}, gait="walking")
+    assert b.rising_room(curve, 0)[0] < RISING_FACE_GAP  # the plain curve comes nearer
+    assert piece.curves[0].rise > 0.12  # so this one rises straight up first...
+    room = b.rising_room(piece, 0)[0]
+    assert room == pytest.approx(start_gap, abs=1e-3)  # ...keeping the room it starts with
+    path = piece.foot_paths(np.linspace(0.0, 1.0, 2001))[:, 0]
+    below = path[path[:, 2] - r < 0.12 + 0.01]  # the sphere under the sill's top, and 1 cm
+    below = below[below[:, 0] < 0.37]  # before it is over the sill
+    assert np.array_equal(below[:, 0], np.full(len(below), feet[0, 0]))
+    # On the flat the curve is kept.
+    flat = b.swing_piece(stance, 2, stance.feet[2] + [0.15, 0.0, 0.0], gait="walking")
+    assert flat.curves[2].rise == 0.0 and b.rising_room(flat, 2)[0] == np.inf

@@ -72,3 +72,24 @@ def test_a_bowed_swing_leaves_and_lands_where_the_plain_one_does():
     assert np.isclose(out[50, 1], start[1] - 0.03)  # a right foot bows out to -y, by 3/4 of it
     assert np.isclose(inward[50, 1], start[1] + 0.03)
     assert np.allclose(out[:, [0, 2]], bezier(plain, s)[:, [0, 2]])  # only sideways
+
+
+def test_a_swing_that_rises_straight_first_is_c1_and_ends_where_the_curve_does():
+    from quadc.gaits.motion import bezier, bezier_swing, swing_curve
+
+    start, end = np.array([0.3, -0.2, 0.03]), np.array([0.55, -0.2, 0.23])
+    plain = swing_curve(start, end, 0.3, 0.1)
+    assert plain.rise == 0.0
+    s = np.linspace(0.0, 1.0, 20001)
+    assert np.array_equal(plain.at(s), bezier(bezier_swing(start, end, 0.3, 0.1), s))
+    risen = swing_curve(start, end, 0.3, 0.1, 0.0, 0.21)
+    path = risen.at(s)
+    assert np.allclose(path[[0, -1]], [start, end], atol=1e-12)
+    up = path[: np.argmax(path[:, 2] > start[2] + 0.21)]  # until the top of the rise
+    assert len(up) > 100 and np.array_equal(up[:, :2], np.tile(start[:2], (len(up), 1)))
+    assert np.isclose(risen.points[1][2], start[2] + 0.3)  # its control point: 0.3 above start
+    # C¹ in s: the speed along the path is continuous through the join, no corner.
+    speed = np.linalg.norm(np.diff(path, axis=0), axis=1) * (s.size - 1)
+    assert np.abs(np.diff(speed)).max() < 1e-2 * speed.max()
+    direction = np.diff(path, axis=0) / (speed[:, None] / (s.size - 1))
+    assert np.abs(np.diff(direction, axis=0)).max() < 1e-2

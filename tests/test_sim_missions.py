@@ -50,3 +50,33 @@ def test_every_reference_mission_succeeds_in_physics(name, layout):
     assert abs(report.goal_error) <= 0.15
     assert report.max_position_error <= 0.15 and report.max_attitude_error_deg <= 15.0
     assert not report.fell and not report.unexpected_contacts
+
+
+#: One step down, then a doorsill near the height limit. The body walks ~2 cm ahead of its
+#: plan after the step (forward_standing creeps ~1.5 cm per metre on the servos'
+#: compliance), and a foot whose swing curved forward 1.1 cm from the sill's face met it and
+#: the robot fell at t = 183 s; the feet now rise straight up past the face.
+STEP_DOWN_THEN_SILL = """schema_version: 1
+name: step_down_then_sill
+terrain:
+  - {type: flat, length: 1.2}
+  - {type: stairs, steps: 1, rise: -0.15, run: 0.3}
+  - {type: flat, length: 1.5}
+  - {type: doorsill, height: 0.202, depth: 0.308}
+  - {type: flat, length: 1.5}
+"""
+
+
+def test_a_high_doorsill_after_a_step_down_is_climbed_in_physics():
+    from quadc.compiler import compile_mission
+    from quadc.mission import parse_mission
+
+    result = compile_mission(parse_mission(STEP_DOWN_THEN_SILL, "sill.yaml"))
+    report = simulate(
+        result.trajectory,
+        result.terrain,
+        result.robot,
+        friction=result.mission.limits.friction,
+    )
+    assert report.ok, report.reasons
+    assert not report.fell and not report.unexpected_contacts

@@ -73,6 +73,14 @@ BODY_SHIFT_BACK = 0.03
 #: Least gap a swinging foot keeps to the terrain between lifting off and coming down [m]:
 #: the checker's contact tolerance (2 mm) and as much again.
 FREE_FOOT_CLEARANCE = 0.004
+#: Horizontal room a foot rising past the face of higher terrain ahead keeps from it while
+#: below the face's top, where its foothold allows [m]. A walking body drifts from its plan
+#: (in MuJoCo about 1.5 cm per metre forward_standing, from the servos' compliance: twice the
+#: gain halves it), and a foot that meets the face it climbs stumbles; a curve that comes
+#: nearer rises straight up first (:func:`~quadc.gaits.motion.swing_curve`).
+RISING_FACE_GAP = 0.03
+#: How far over the highest top before its landing a straight rise lifts a foot [m].
+RISE_OVER_TOP = 0.01
 #: Least gap the planner leaves between a thigh or shank and the terrain [m]: room for the
 #: servos' tracking error (0.5 mm let a shank brush a tread's nose in MuJoCo on steep stairs).
 LEG_TERRAIN_CLEARANCE = 0.005
@@ -779,41 +787,53 @@ class GaitBuilder:
     ) -> FeetMove:
         """A swing of one foot to ``target`` that clears the terrain by ``clearance``.
 
-        The foot rises higher until it clears the terrain. A swing that would bring the leg's
-        thigh or shank within SELF_CLEARANCE of the body (a foot lifted high beside a body
-        shifted and pitched over steep stairs) bows its path sideways by the first of
-        SWING_BOWS that keeps it clear, or fails (GaitError).
+        The foot rises higher until it clears the terrain. A foot climbing a face that the
+        curve would pass nearer than RISING_FACE_GAP rises straight up past it first, when that
+        clears too (:meth:`rising_room`). A swing that would bring the leg's thigh or shank
+        within SELF_CLEARANCE of the body (a foot lifted high beside a body shifted and pitched
+        over steep stairs) bows its path sideways by the first of SWING_BOWS that keeps it
+        clear, or fails (GaitError).
         """
         start = stance.feet[leg]
         top_start = max(float(start[2]), float(target[2]))
         lift = clearance + 0.02 + max(0.0, top_start - float(start[2]))
         land = clearance + 0.02 + max(0.0, top_start - float(target[2]))
-        for _ in range(16):
-            piece = FeetMove(
-                stance, {leg: (target, lift, land)}, gait=gait, configuration=configuration
+
+        def swings(bow: float = 0.0) -> list[FeetMove]:
+            plain = FeetMove(
+                stance, {leg: (target, lift, land, bow)}, gait=gait, configuration=configuration
             )
-            if self.clears_terrain(piece, [leg], clearance):
-                if self.body_clearance(piece, [leg]) >= SELF_CLEARANCE:
-                    return piece
+            return self._face_room(plain, leg) + [plain]
+
+        def clear(piece: FeetMove, plain: bool) -> bool:
+            try:
+                return self.clears_terrain(piece, [leg], clearance)
+            except (UnreachableError, JointLimitError):
+                if plain:
+                    raise
+                return False  # the straight rise out of reach: the curve as it was
+
+        for _ in range(16):
+            candidates = swings()
+            clearing = [p for k, p in enumerate(candidates) if clear(p, k == len(candidates) - 1)]
+            if clearing:
+                for piece in clearing:
+                    if self.body_clearance(piece, [leg]) >= SELF_CLEARANCE:
+                        return piece
                 problem = (
                     f"{LEGS[leg]}'s thigh or shank would meet the body on its swing to "
                     f"x = {target[0]:.3f} m"
                 )
                 for bow in SWING_BOWS:
-                    bowed = FeetMove(
-                        stance,
-                        {leg: (target, lift, land, bow)},
-                        gait=gait,
-                        configuration=configuration,
-                    )
-                    try:
-                        if (
-                            self.clears_terrain(bowed, [leg], clearance)
-                            and self.body_clearance(bowed, [leg]) >= SELF_CLEARANCE
-                        ):
-                            return bowed
-                    except (UnreachableError, JointLimitError):
-                        continue  # bowed out of reach: the next bow
+                    for bowed in swings(bow):
+                        try:
+                            if (
+                                self.clears_terrain(bowed, [leg], clearance)
+                                and self.body_clearance(bowed, [leg]) >= SELF_CLEARANCE
+                            ):
+                                return bowed
+                        except (UnreachableError, JointLimitError):
+                            continue  # bowed out of reach: the next one
                 # A higher swing only raises the thigh further towards the body.
                 raise GaitError(where, problem)
             lift += 0.03
@@ -821,6 +841,42 @@ class GaitBuilder:
         raise LegTerrainError(
             where, f"{LEGS[leg]} cannot swing clear of the terrain to x = {target[0]:.3f} m"
         )
+
+    def _face_room(self, piece: FeetMove, leg: int) -> list[FeetMove]:
+        """The swing rising straight up past the face it climbs, when the curve comes nearer
+        than RISING_FACE_GAP to that face and the straight rise leaves more room; else none."""
+        room, rise = self.rising_room(piece, leg)
+        if room >= RISING_FACE_GAP or rise <= 0.0:
+            return []
+        lift, land, bow = piece.shapes[leg]
+        straight = FeetMove(
+            piece.start,
+            {leg: (piece.end.feet[leg], lift, land, bow, rise)},
+            gait=piece.gait,
+            configuration=piece.configuration,
+        )
+        return [straight] if self.rising_room(straight, leg)[0] > room else []
+
+    def rising_room(self, piece: FeetMove, leg: int) -> tuple[float, float]:
+        """How near a swinging foot comes to the face of the higher terrain it steps onto, before
+        it is over it (the gap to the face and its corner [m]), and the straight rise that
+        takes the sphere's underside RISE_OVER_TOP over the highest top before it lands [m];
+        (inf, 0) for a swing that climbs no face."""
+        path = piece.foot_paths(_FOOT_GRID)[:, leg]
+        r = self.robot.foot_radius
+        x0, x1 = float(path[0, 0]), float(path[-1, 0])
+        xs = np.arange(x0, x1, 0.001)
+        top = self.terrain.top(xs)
+        floor = float(path[0, 2]) - r
+        higher = np.flatnonzero(top > floor + 0.01)  # NaN over a gap: not higher
+        if higher.size == 0:
+            return math.inf, 0.0
+        face, face_top = float(xs[higher[0]]), float(top[higher[0]])
+        before = path[path[:, 0] < face]  # the face's corner quadrant x >= face, z <= top
+        dx, dz = face - before[:, 0], np.maximum(before[:, 2] - face_top, 0.0)
+        room = float(np.hypot(dx, dz).min()) - r if before.size else math.inf
+        rise = float(np.nanmax(top)) + RISE_OVER_TOP + r - float(path[0, 2])
+        return room, rise
 
     def clears_terrain(self, piece: FeetMove, legs: list[int], clearance: float) -> bool:
         """Whether moving feet clear the terrain by ``clearance`` (:meth:`clearance_of`) and

@@ -407,13 +407,57 @@ def bezier(points: tuple[np.ndarray, ...], s: np.ndarray) -> np.ndarray:
     return (1 - s) ** 3 * p0 + 3 * (1 - s) ** 2 * s * p1 + 3 * (1 - s) * s**2 * p2 + s**3 * p3
 
 
+@dataclass(frozen=True)
+class SwingCurve:
+    """A foot's swing path at s ∈ [0, 1]: straight up by ``rise`` [m], then the cubic Bézier of
+    ``points`` (whose first point is the top of that straight rise).
+
+    The straight part takes the share of s that makes the foot's speed along the path the
+    same on both sides of the join (the Bézier leaves vertically at 3 |P1 − P0|), so the path
+    is C¹ in s and a time law along it keeps the joint velocities continuous.
+    """
+
+    points: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+    rise: float = 0.0
+
+    def at(self, s: np.ndarray) -> np.ndarray:
+        """Points (M, 3) of the path at s (M,)."""
+        if self.rise <= 0.0:
+            return bezier(self.points, s)
+        p0, p1 = self.points[0], self.points[1]
+        split = self.rise / (self.rise + 3.0 * float(np.linalg.norm(p1 - p0)))
+        up = s < split
+        out = np.empty((s.shape[0], 3))
+        out[up] = p0 + np.outer(s[up] / split - 1.0, [0.0, 0.0, self.rise])
+        out[~up] = bezier(self.points, (s[~up] - split) / (1.0 - split))
+        return out
+
+
+def swing_curve(
+    start: np.ndarray,
+    end: np.ndarray,
+    lift: float,
+    land: float,
+    bow: float = 0.0,
+    rise: float = 0.0,
+) -> SwingCurve:
+    """The swing from ``start`` to ``end``: :func:`bezier_swing`'s curve, or with ``rise`` > 0 a
+    straight rise of that height first and the curve from its top, whose first control point
+    stays ``lift`` above ``start``, and at least 2 cm above the top of the rise."""
+    if rise <= 0.0:
+        return SwingCurve(bezier_swing(start, end, lift, land, bow))
+    top = start + np.array([0.0, 0.0, rise])
+    return SwingCurve(bezier_swing(top, end, max(lift - rise, 0.02), land, bow), rise)
+
+
 class FeetMove(Piece):
     """Some feet move along vertical-ended Bézier curves; the body and other feet stay.
 
     Args:
         start: the stance before.
         moves: leg index → (target foot centre (3,), lift [m], land [m]), and optionally a
-            sideways bow [m] (:func:`bezier_swing`).
+            sideways bow [m] (:func:`bezier_swing`) and a straight rise first [m]
+            (:func:`swing_curve`).
         gait: gait label.
         configuration: configuration label while moving.
         contacts: loaded feet at the end (default: the moving feet land loaded).
@@ -424,7 +468,10 @@ class FeetMove(Piece):
         self,
         start: Stance,
         moves: Mapping[
-            int, tuple[np.ndarray, float, float] | tuple[np.ndarray, float, float, float]
+            int,
+            tuple[np.ndarray, float, float]
+            | tuple[np.ndarray, float, float, float]
+            | tuple[np.ndarray, float, float, float, float],
         ],
         *,
         gait: str,
@@ -436,11 +483,14 @@ class FeetMove(Piece):
         self.gait = gait
         self.configuration = configuration or start.configuration
         self.moving = np.zeros(4, dtype=bool)
-        self.curves: dict[int, tuple[np.ndarray, ...]] = {}
+        self.curves: dict[int, SwingCurve] = {}
+        #: leg → (lift, land, bow) as given
+        self.shapes: dict[int, tuple[float, float, float]] = {}
         feet = start.feet.copy()
-        for leg, (target, lift, land, *bow) in moves.items():
+        for leg, (target, lift, land, *shape) in moves.items():
             self.moving[leg] = True
-            self.curves[leg] = bezier_swing(start.feet[leg], np.asarray(target), lift, land, *bow)
+            self.curves[leg] = swing_curve(start.feet[leg], np.asarray(target), lift, land, *shape)
+            self.shapes[leg] = (lift, land, shape[0] if shape else 0.0)
             feet[leg] = target
         end_contacts = start.contacts | self.moving if contacts is None else np.asarray(contacts)
         self.knees = start.knees if knees is None else np.asarray(knees)
@@ -451,7 +501,7 @@ class FeetMove(Piece):
         s = _smooth(sigma)
         feet = np.tile(self.start.feet, (s.shape[0], 1, 1))
         for leg, curve in self.curves.items():
-            feet[:, leg] = bezier(curve, s)
+            feet[:, leg] = curve.at(s)
         return feet
 
     def _evaluate(self, robot: Robot, sigma: np.ndarray) -> PathPoints:
@@ -523,9 +573,11 @@ __all__ = [
     "PathPoints",
     "Piece",
     "Stance",
+    "SwingCurve",
     "bezier",
     "bezier_swing",
     "feet_world",
     "rotation_vector",
     "shank_rotations",
+    "swing_curve",
 ]
