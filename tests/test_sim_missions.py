@@ -72,6 +72,7 @@ def test_a_high_doorsill_after_a_step_down_is_climbed_in_physics():
     from quadc.mission import parse_mission
 
     result = compile_mission(parse_mission(STEP_DOWN_THEN_SILL, "sill.yaml"))
+    assert result.report.ok
     report = simulate(
         result.trajectory,
         result.terrain,
