@@ -805,21 +805,20 @@ class GaitBuilder:
             )
             return self._face_room(plain, leg) + [plain]
 
-        def clear(piece: FeetMove, plain: bool) -> bool:
+        def clear(piece: FeetMove) -> bool:
             try:
                 return self.clears_terrain(piece, [leg], clearance)
             except (UnreachableError, JointLimitError):
-                if plain:
-                    raise
                 return False  # the straight rise out of reach: the curve as it was
 
         for _ in range(16):
-            candidates = swings()
-            clearing = [p for k, p in enumerate(candidates) if clear(p, k == len(candidates) - 1)]
-            if clearing:
-                for piece in clearing:
-                    if self.body_clearance(piece, [leg]) >= SELF_CLEARANCE:
-                        return piece
+            *straight, plain = swings()
+            for piece in straight:
+                if clear(piece) and self.body_clearance(piece, [leg]) >= SELF_CLEARANCE:
+                    return piece
+            if self.clears_terrain(plain, [leg], clearance):
+                if self.body_clearance(plain, [leg]) >= SELF_CLEARANCE:
+                    return plain
                 problem = (
                     f"{LEGS[leg]}'s thigh or shank would meet the body on its swing to "
                     f"x = {target[0]:.3f} m"
