@@ -47,8 +47,12 @@ CASE_HEIGHT_FRACTION = 0.20
 GAP_FRACTION = 0.45
 #: Margin below the friction angle for the steepest slope [deg]: static stance on an incline
 #: needs tan(angle) below the friction coefficient; the margin covers the swing-phase shift
-#: of the load between feet. Calibrated: 26.9° up and down compiles at friction 0.6.
-SLOPE_FRICTION_MARGIN_DEG = 4.0
+#: of the load between feet, and the load the stiff position servos put on each foot, which
+#: is not the statics QP's best distribution. Calibrated in physics at friction 0.6 (1.4-1.6
+#: m slopes, `quadc simulate`): 21° up and down passes (0.061 / 0.091 m tracking error), 23°
+#: is at the simulator's 0.15 m limit (0.147 m up), and at 25° the feet slip downhill (0.79 m
+#: up, 0.14 m down with stumbles); 26.9°, the limit of a 4° margin, compiles but slides 0.6 m.
+SLOPE_FRICTION_MARGIN_DEG = 10.0
 #: Highest stones case [m] and largest stone [m]. The crawling gait lifts the body over the
 #: case top plus the largest stone, with the feet sprawled: the thighs rise towards their
 #: 165° HFE stop. Calibrated: a 0.08 m case of 0.04 m stones compiles; 0.10 m of 0.04 m,

@@ -45,7 +45,7 @@ def test_limits_of_thu_quad2(robot):
     assert cap.min_tread.value == pytest.approx(2 * (robot.foot_radius + EDGE_MARGIN))
     assert cap.max_gap_width.value == pytest.approx(GAP_FRACTION * 0.6) == 0.27
     assert cap.max_case_height.value == pytest.approx(CASE_HEIGHT_FRACTION * 0.6)
-    assert cap.max_slope_angle.value == pytest.approx(math.atan(0.6) - math.radians(4))
+    assert cap.max_slope_angle.value == pytest.approx(math.atan(0.6) - math.radians(10))
     assert cap.max_stones_case_height.value == MAX_STONES_CASE_HEIGHT == 0.08
     assert cap.max_stone_size.value == MAX_STONE_SIZE == 0.04
     for limit in (
@@ -78,7 +78,7 @@ def test_the_papers_obstacles_are_within_reach(robot):
 def test_less_friction_means_gentler_slopes(robot):
     slippery = DEFAULT_THRESHOLDS.tightened(friction=0.3)
     assert capability(robot, slippery).max_slope_angle.value == pytest.approx(
-        math.atan(0.3) - math.radians(4)
+        math.atan(0.3) - math.radians(10)
     )
     assert capability(robot, DEFAULT_THRESHOLDS.tightened(friction=0.05)).max_slope_angle.value == 0
 
@@ -140,9 +140,9 @@ def _mission(*segments: str, extra: str = ""):
             "terrain.1 (slope)",
             "angle",
             "30 deg",
-            "26.9638 deg",
+            "20.9638 deg",
         ),
-        ("type: slope, length: 1, rise: -1", "terrain.1 (slope)", "angle", "45 deg", "26.9638 deg"),
+        ("type: slope, length: 1, rise: -1", "terrain.1 (slope)", "angle", "45 deg", "20.9638 deg"),
         ("type: gap, width: 0.28", "terrain.1 (gap)", "width", "0.28 m", "0.27 m"),
         (
             "type: sand, length: 1, height: 0.15, sink: 0.02",

@@ -212,9 +212,10 @@ FOUND = {
     "sand_exit_over_the_rim": "{type: sand, length: 1.1, height: 0.086, sink: 0.023}",
     # A foot planted on a slope's kink touches two faces and can roll along neither: at the
     # foot of a 21.7° slope it slid 1.2 mm, at the top of a 24.2° one it rose 2.5 mm off the
-    # surface. Feet keep a foot radius from kinks now.
-    "kink_at_the_foot_of_a_slope": "{type: slope, length: 1.271, angle_deg: -21.7}",
-    "kink_at_the_top_of_a_slope": "{type: slope, length: 0.893, angle_deg: 24.24}\n"
+    # surface. Feet keep a foot radius from kinks now. (Both slopes are 20.9° here, within
+    # the 21° that physics supports at friction 0.6; the kinks are the same at any angle.)
+    "kink_at_the_foot_of_a_slope": "{type: slope, length: 1.271, angle_deg: -20.9}",
+    "kink_at_the_top_of_a_slope": "{type: slope, length: 0.893, angle_deg: 20.9}\n"
     "  - {type: flat, length: 1.5}\n"
     "  - {type: doorsill, height: 0.087, depth: 0.2}",
     # Off the stones the robot stands outward (knees forward in front); a front knee bent

@@ -81,3 +81,33 @@ def test_a_high_doorsill_after_a_step_down_is_climbed_in_physics():
     )
     assert report.ok, report.reasons
     assert not report.fell and not report.unexpected_contacts
+
+
+@pytest.mark.parametrize("sign", [1, -1], ids=["up", "down"])
+def test_the_steepest_slope_within_the_capability_is_walked_in_physics(sign):
+    """The capability's slope limit is calibrated in physics, not by compiling alone: at 26.9°
+    (the limit of a 4° friction margin) the feet slipped downhill and the body slid 0.6 m."""
+    import math
+
+    from quadc.capability import capability
+    from quadc.compiler import compile_mission
+    from quadc.limits import DEFAULT_THRESHOLDS
+    from quadc.mission import parse_mission
+    from tests.tables import packaged_robot
+
+    limit = math.degrees(capability(packaged_robot(), DEFAULT_THRESHOLDS).max_slope_angle.value)
+    text = (
+        "schema_version: 1\nname: steepest\nterrain:\n  - {type: flat, length: 1.2}\n"
+        f"  - {{type: slope, length: 1.6, angle_deg: {sign * (limit - 0.05):.2f}}}\n"
+        "  - {type: flat, length: 1.5}\n"
+    )
+    result = compile_mission(parse_mission(text, "steepest.yaml"))
+    assert result.report.ok
+    report = simulate(
+        result.trajectory,
+        result.terrain,
+        result.robot,
+        friction=result.mission.limits.friction,
+    )
+    assert report.ok, report.reasons
+    assert report.max_position_error <= 0.12  # 0.061 m up, 0.091 m down when calibrated
