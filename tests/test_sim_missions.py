@@ -4,10 +4,17 @@ stones lie)."""
 
 from __future__ import annotations
 
+import math
+
 import pytest
 
-from quadc.sim import alternate_seed, simulate
+from quadc.capability import capability
+from quadc.compiler import compile_mission
+from quadc.limits import DEFAULT_THRESHOLDS
+from quadc.mission import parse_mission
+from quadc.sim import SimReport, alternate_seed, simulate
 from tests.missions import REFERENCE, compiled
+from tests.tables import packaged_robot
 
 #: Missions with stones cases, simulated on a second layout too.
 WITH_STONES = ("course", "sand_stones")
@@ -52,6 +59,18 @@ def test_every_reference_mission_succeeds_in_physics(name, layout):
     assert not report.fell and not report.unexpected_contacts
 
 
+def _simulated(text: str, file: str) -> SimReport:
+    """Compile a course (it must check clean) and replay it in physics on its own layout."""
+    result = compile_mission(parse_mission(text, file))
+    assert result.report.ok, [v.message for v in result.report.violations[:5]]
+    return simulate(
+        result.trajectory,
+        result.terrain,
+        result.robot,
+        friction=result.mission.limits.friction,
+    )
+
+
 #: One step down, then a doorsill near the height limit. The body walks ~2 cm ahead of its
 #: plan after the step (forward_standing creeps ~1.5 cm per metre on the servos'
 #: compliance), and a foot whose swing curved forward 1.1 cm from the sill's face met it and
@@ -68,17 +87,7 @@ terrain:
 
 
 def test_a_high_doorsill_after_a_step_down_is_climbed_in_physics():
-    from quadc.compiler import compile_mission
-    from quadc.mission import parse_mission
-
-    result = compile_mission(parse_mission(STEP_DOWN_THEN_SILL, "sill.yaml"))
-    assert result.report.ok
-    report = simulate(
-        result.trajectory,
-        result.terrain,
-        result.robot,
-        friction=result.mission.limits.friction,
-    )
+    report = _simulated(STEP_DOWN_THEN_SILL, "sill.yaml")
     assert report.ok, report.reasons
     assert not report.fell and not report.unexpected_contacts
 
@@ -87,27 +96,12 @@ def test_a_high_doorsill_after_a_step_down_is_climbed_in_physics():
 def test_the_steepest_slope_within_the_capability_is_walked_in_physics(sign):
     """The capability's slope limit is calibrated in physics, not by compiling alone: at 26.9°
     (the limit of a 4° friction margin) the feet slipped downhill and the body slid 0.6 m."""
-    import math
-
-    from quadc.capability import capability
-    from quadc.compiler import compile_mission
-    from quadc.limits import DEFAULT_THRESHOLDS
-    from quadc.mission import parse_mission
-    from tests.tables import packaged_robot
-
     limit = math.degrees(capability(packaged_robot(), DEFAULT_THRESHOLDS).max_slope_angle.value)
     text = (
         "schema_version: 1\nname: steepest\nterrain:\n  - {type: flat, length: 1.2}\n"
         f"  - {{type: slope, length: 1.6, angle_deg: {sign * (limit - 0.05):.2f}}}\n"
         "  - {type: flat, length: 1.5}\n"
     )
-    result = compile_mission(parse_mission(text, "steepest.yaml"))
-    assert result.report.ok
-    report = simulate(
-        result.trajectory,
-        result.terrain,
-        result.robot,
-        friction=result.mission.limits.friction,
-    )
+    report = _simulated(text, "steepest.yaml")
     assert report.ok, report.reasons
     assert report.max_position_error <= 0.12  # 0.061 m up, 0.091 m down when calibrated
