@@ -154,7 +154,7 @@ def test_the_region_distance_is_the_distance_to_the_terrain():
 
 
 def test_a_foot_climbing_a_face_rises_straight_up_past_it_when_the_curve_comes_near():
-    from quadc.gaits.builder import RISING_FACE_GAP
+    from quadc.gaits.builder import LEG_TERRAIN_CLEARANCE, RISING_FACE_GAP, LegTerrainError
     from quadc.gaits.motion import FeetMove
 
     mission = parse_mission(COURSE.replace("height: 0.2", "height: 0.12"), "sill.yaml")
@@ -167,6 +167,11 @@ def test_a_foot_climbing_a_face_rises_straight_up_past_it_when_the_curve_comes_n
     feet[0] = b.foot_on_ground(0, 0.37 - r - start_gap)
     stance = b.stance.with_(feet=feet)
     target = np.array([0.47, feet[0, 1], 0.12 + r])
+    # Landed there, LF's shank stands 11.8 mm from the sill's corner: short of the 1.5 cm a
+    # landed leg keeps where a nudged foothold allows it, so the walking gait would nudge it.
+    with pytest.raises(LegTerrainError, match=r"landed at x = 0.470 m, would stand 11.8 mm"):
+        b.swing_piece(stance, 0, target, gait="walking")
+    b.landed_clearance = LEG_TERRAIN_CLEARANCE  # as the walking gait does where none does
     piece = b.swing_piece(stance, 0, target, gait="walking")
     lift, land, _ = piece.shapes[0]
     curve = FeetMove(stance, {0: (target, lift, land)}, gait="walking")

@@ -105,3 +105,22 @@ def test_the_steepest_slope_within_the_capability_is_walked_in_physics(sign):
     report = _simulated(text, "steepest.yaml")
     assert report.ok, report.reasons
     assert report.max_position_error <= 0.12  # 0.061 m up, 0.091 m down when calibrated
+
+
+#: Out of a 6.6 cm sand case, too low for the knee rule: LF, its knee backward, landed 7.5
+#: cm past the far wall with its shank 9 mm over the wall's corner as planned; the body, 1.4
+#: cm behind its plan, landed the foot as much short and the shank lay on the wall for 1.7 s.
+#: A landed leg now keeps 1.5 cm where a nudged foothold allows it.
+SAND_EXIT = """schema_version: 1
+name: sand_exit
+terrain:
+  - {type: flat, length: 1.2}
+  - {type: sand, length: 1.087, height: 0.066, sink: 0.009}
+  - {type: flat, length: 1.5}
+"""
+
+
+def test_a_leg_stepping_out_of_a_sand_case_keeps_off_its_wall_in_physics():
+    report = _simulated(SAND_EXIT, "sand_exit.yaml")
+    assert report.ok, report.reasons
+    assert not report.unexpected_contacts

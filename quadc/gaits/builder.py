@@ -53,6 +53,8 @@ PLAN_TORQUE_FRACTION_MAX = 0.95
 _PROBE = np.linspace(0.0, 1.0, 17)
 #: Samples at which the legs' clearance of the terrain is measured along a piece.
 _CLEARANCE = np.linspace(0.0, 1.0, 25)
+#: The landed end of a swing.
+_LANDED = np.array([1.0])
 #: Samples at which a foot's gap to the terrain is measured along a joint-space move.
 _FOOT_GRID = np.linspace(0.0, 1.0, 129)
 #: Samples at which a piece is checked for reach and joint limits before it is accepted.
@@ -84,6 +86,11 @@ RISE_OVER_TOP = 0.01
 #: Least gap the planner leaves between a thigh or shank and the terrain [m]: room for the
 #: servos' tracking error (0.5 mm let a shank brush a tread's nose in MuJoCo on steep stairs).
 LEG_TERRAIN_CLEARANCE = 0.005
+#: Least gap a leg keeps to the terrain once its foot has landed, where a foothold allows it
+#: [m]: a body lagging its plan by a centimetre or two lands the foot as much short, and a
+#: knee bent backward then lays its shank on a rim it stepped over (out of a 6.6 cm sand
+#: case, planned 9 mm clear, it touched the wall in MuJoCo for 1.7 s).
+LANDED_LEG_CLEARANCE = 0.015
 #: Least gap the planner leaves between a thigh or shank and the body or a wheel [m]; the
 #: checker fails any overlap.
 SELF_CLEARANCE = 0.001
@@ -215,6 +222,9 @@ class GaitBuilder:
         self.pieces: list[Piece] = []
         self.margin = margin + PLAN_MARGIN_EXTRA
         self.events: list[tuple[float, str]] = []  # (body x, what) for the plan summary
+        #: Least gap a landed leg keeps to the terrain [m] (see LANDED_LEG_CLEARANCE); the
+        #: walking gait lowers it to LEG_TERRAIN_CLEARANCE where no foothold keeps more.
+        self.landed_clearance = LANDED_LEG_CLEARANCE
 
     # -- geometry -------------------------------------------------------------------------
     def hip_x(self, leg: int, base_x: float | None = None) -> float:
@@ -325,7 +335,9 @@ class GaitBuilder:
         points = np.ascontiguousarray(centres[:, [0, 2]])
         return _region_distances(points, self.terrain.top_profile) - self.robot.foot_radius
 
-    def leg_clearance(self, piece: Piece, legs: Iterable[int]) -> float:
+    def leg_clearance(
+        self, piece: Piece, legs: Iterable[int], sigma: np.ndarray = _CLEARANCE
+    ) -> float:
         """Smallest gap between the legs' thighs and shanks and the terrain along a piece [m].
 
         Link axes are sampled from the hip to the knee and on to where the shank's cylinder
@@ -334,7 +346,7 @@ class GaitBuilder:
         meet a loose stone, only the case floor counts; over sand, its surface where the feet
         sink (and the walls' rims).
         """
-        kin, _ = self._kinematics(piece, _CLEARANCE)
+        kin, _ = self._kinematics(piece, sigma)
 
         def shank_surface(x: np.ndarray) -> np.ndarray:
             # Over a stones case only its floor: loose stones may touch the shank of a foot
@@ -815,10 +827,10 @@ class GaitBuilder:
             *straight, plain = swings()
             for piece in straight:
                 if clear(piece) and self.body_clearance(piece, [leg]) >= SELF_CLEARANCE:
-                    return piece
+                    return self._landed_clear(piece, leg, where)
             if self.clears_terrain(plain, [leg], clearance):
                 if self.body_clearance(plain, [leg]) >= SELF_CLEARANCE:
-                    return plain
+                    return self._landed_clear(plain, leg, where)
                 problem = (
                     f"{LEGS[leg]}'s thigh or shank would meet the body on its swing to "
                     f"x = {target[0]:.3f} m"
@@ -830,7 +842,7 @@ class GaitBuilder:
                                 self.clears_terrain(bowed, [leg], clearance)
                                 and self.body_clearance(bowed, [leg]) >= SELF_CLEARANCE
                             ):
-                                return bowed
+                                return self._landed_clear(bowed, leg, where)
                         except (UnreachableError, JointLimitError):
                             continue  # bowed out of reach: the next one
                 # A higher swing only raises the thigh further towards the body.
@@ -840,6 +852,19 @@ class GaitBuilder:
         raise LegTerrainError(
             where, f"{LEGS[leg]} cannot swing clear of the terrain to x = {target[0]:.3f} m"
         )
+
+    def _landed_clear(self, piece: FeetMove, leg: int, where: str) -> FeetMove:
+        """The swing, if its leg, landed, keeps ``landed_clearance`` from the terrain; else a
+        LegTerrainError, so that the walking gait tries the nudged footholds."""
+        if self.landed_clearance > LEG_TERRAIN_CLEARANCE:
+            gap = self.leg_clearance(piece, [leg], _LANDED)
+            if gap < self.landed_clearance:
+                raise LegTerrainError(
+                    where,
+                    f"{LEGS[leg]}'s leg, landed at x = {piece.end.feet[leg, 0]:.3f} m, would "
+                    f"stand {gap * 1000:.1f} mm from the terrain",
+                )
+        return piece
 
     def _face_room(self, piece: FeetMove, leg: int) -> list[FeetMove]:
         """The swing rising straight up past the face it climbs, when the curve comes nearer
@@ -905,6 +930,8 @@ class GaitBuilder:
 
 __all__ = [
     "FREE_FOOT_CLEARANCE",
+    "LANDED_LEG_CLEARANCE",
+    "LEG_TERRAIN_CLEARANCE",
     "PLAN_MARGIN_EXTRA",
     "SWING_CLEARANCE",
     "Balance",

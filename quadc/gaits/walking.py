@@ -20,7 +20,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from quadc.gaits.builder import SWING_CLEARANCE, GaitBuilder, GaitError, LegTerrainError
+from quadc.gaits.builder import (
+    LANDED_LEG_CLEARANCE,
+    LEG_TERRAIN_CLEARANCE,
+    SWING_CLEARANCE,
+    GaitBuilder,
+    GaitError,
+    LegTerrainError,
+)
 from quadc.gaits.climbing import body_pose, choose_foothold, foothold_intervals
 from quadc.gaits.transitions import LEG_ORDER, configuration_of, flip_leg
 from quadc.robot import LEGS
@@ -160,25 +167,41 @@ def _step(
     chosen = choose_foothold(intervals, current, desired, params.max_step)
     if chosen is None:
         raise GaitError(where, f"no safe foothold within {params.max_step:.2f} m")
-    first: GaitError | None = None
-    for nudge in FOOTHOLD_NUDGES:
-        target_x = chosen + nudge
-        if nudge and not any(x0 <= target_x <= x1 for x0, x1 in intervals):
-            continue
-        if nudge and not current - 0.01 <= target_x <= current + params.max_step:
-            continue
-        mark = b.mark()
-        try:
-            _step_to(b, leg, target_x, params, knee_rule, before_swing, where)
-            return
-        except GaitError as err:
-            b.undo(mark)  # a foothold that does not work: try the next
-            if not nudge and not isinstance(err, LegTerrainError):
-                _step_short(b, leg, intervals, chosen, params, knee_rule, before_swing, err)
+
+    def near() -> None:
+        """The step to the chosen foothold, or else to the first nudged one that works."""
+        first: GaitError | None = None
+        for nudge in FOOTHOLD_NUDGES:
+            target_x = chosen + nudge
+            if nudge and not any(x0 <= target_x <= x1 for x0, x1 in intervals):
+                continue
+            if nudge and not current - 0.01 <= target_x <= current + params.max_step:
+                continue
+            mark = b.mark()
+            try:
+                _step_to(b, leg, target_x, params, knee_rule, before_swing, where)
                 return
-            first = first or err
-    assert first is not None  # the un-nudged foothold was tried
-    raise first
+            except GaitError as err:
+                b.undo(mark)  # a foothold that does not work: try the next
+                if not nudge and not isinstance(err, LegTerrainError):
+                    _step_short(b, leg, intervals, chosen, params, knee_rule, before_swing, err)
+                    return
+                first = first or err
+        assert first is not None  # the un-nudged foothold was tried
+        raise first
+
+    try:
+        near()
+    except GaitError:
+        if b.landed_clearance <= LEG_TERRAIN_CLEARANCE:
+            raise
+        # No foothold near the chosen one keeps the landed leg LANDED_LEG_CLEARANCE off the
+        # terrain (steep stairs): the swing's own LEG_TERRAIN_CLEARANCE, as before.
+        b.landed_clearance = LEG_TERRAIN_CLEARANCE
+        try:
+            near()
+        finally:
+            b.landed_clearance = LANDED_LEG_CLEARANCE
 
 
 #: Least length of the shorter step :func:`_step_short` tries [m].
