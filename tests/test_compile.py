@@ -288,6 +288,12 @@ FOUND = {
     "stone_size: 0.022, seed: 28}\n"
     "  - {type: flat, length: 1.5}\n"
     "  - {type: sand, length: 1.568, height: 0.091, sink: 0.026}",
+    # Down four steps of 0.158/0.276 m, Rule 2 lowered the body with the front feet while RH
+    # stood on the tread above: its thigh, folded, came 0.7 mm into the body's box for 2.3 s
+    # (the compiler refused its own table). A body shift now rises 1 cm at a time until every
+    # leg clears the body (it passes physics, 0.052 m).
+    "a_hind_thigh_folded_into_the_body_down_stairs": "{type: stairs, steps: 4, rise: -0.158, "
+    "run: 0.276}",
     "foot_grazing_a_riser_up_steep_stairs": "{type: gap, width: 0.065}\n"
     "  - {type: flat, length: 1.5}\n"
     "  - {type: stairs, steps: 4, rise: 0.183, run: 0.25}",

@@ -72,6 +72,12 @@ BODY_TERRAIN_FLOOR = 0.005
 #: up steep stairs, the front feet on a landing and a hind foot three treads down, the CoM
 #: carried forward brings the hind wheels into the riser ahead of them.
 BODY_SHIFT_BACK = 0.03
+#: How much higher a body shift puts the body when a leg folded under it would meet it [m],
+#: and how many times: down steep stairs Rule 2 lowers the body with the front feet, and a
+#: hind leg still on the tread above folds its thigh into the body's box (RH, 0.7 mm, four
+#: steps of 0.158/0.276 m).
+BODY_RAISE = 0.01
+BODY_RAISES = 6
 #: Least gap a swinging foot keeps to the terrain between lifting off and coming down [m]:
 #: the checker's contact tolerance (2 mm) and as much again.
 FREE_FOOT_CLEARANCE = 0.004
@@ -611,6 +617,7 @@ class GaitBuilder:
         gait: str,
         where: str,
         landing: np.ndarray | None = None,
+        raised: int = 0,
     ) -> None:
         """Shift the body so the CoM stays inside the other feet's support along ``motion``.
 
@@ -625,6 +632,8 @@ class GaitBuilder:
             where: for error messages.
             landing: where the lifted feet will land (4, 3), so that the body is low enough
                 for them too.
+            raised: how many times the body has been raised by BODY_RAISE because a leg
+                folded under it met it (down steep stairs, a hind leg on the tread above).
         """
         support = np.ones(4, dtype=bool)
         support[lifted] = False
@@ -688,6 +697,25 @@ class GaitBuilder:
                 f"{PLAN_TORQUE_FRACTION_MAX:.0%} of their torque while "
                 f"{', '.join(LEGS[k] for k in lifted)} is lifted",
             )
+        if min(self.body_clearance(p, range(4)) for p in best[1]) < SELF_CLEARANCE:
+            if raised >= BODY_RAISES:
+                raise GaitError(
+                    where,
+                    f"a leg folded under the body would meet it while "
+                    f"{', '.join(LEGS[k] for k in lifted)} is lifted, however high the body",
+                )
+            self.shift_for(
+                lifted,
+                motion,
+                base_z=base_z + BODY_RAISE,
+                pitch=pitch,
+                desired_x=desired_x,
+                gait=gait,
+                where=where,
+                landing=landing,
+                raised=raised + 1,
+            )
+            return
         for p in best[1]:
             self.validate(p, where)
         for p in best[1]:
