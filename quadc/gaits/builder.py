@@ -53,6 +53,8 @@ PLAN_TORQUE_FRACTION_MAX = 0.95
 _PROBE = np.linspace(0.0, 1.0, 17)
 #: Samples at which the legs' clearance of the terrain is measured along a piece.
 _CLEARANCE = np.linspace(0.0, 1.0, 25)
+#: Samples at which a body shift's legs are held against the body.
+_SHIFT_SELF = np.linspace(0.0, 1.0, 5)
 #: The landed end of a swing.
 _LANDED = np.array([1.0])
 #: Samples at which a foot's gap to the terrain is measured along a joint-space move.
@@ -78,6 +80,10 @@ BODY_SHIFT_BACK = 0.03
 #: steps of 0.158/0.276 m).
 BODY_RAISE = 0.01
 BODY_RAISES = 6
+#: Hip flexion beyond which a thigh may reach the body's box [rad] (the standard postures
+#: stand at 0.75 rad; RH met the box at 1.78 rad): only such legs are held against the body
+#: along a body shift.
+FOLDED_HFE = 1.0
 #: Least gap a swinging foot keeps to the terrain between lifting off and coming down [m]:
 #: the checker's contact tolerance (2 mm) and as much again.
 FREE_FOOT_CLEARANCE = 0.004
@@ -424,18 +430,20 @@ class GaitBuilder:
                     pairs[k].append((min(a, b), max(a, b)))
         return geom, pairs
 
-    def body_clearance(self, piece: Piece, legs: Iterable[int]) -> float:
+    def body_clearance(
+        self, piece: Piece, legs: Iterable[int], sigma: np.ndarray = _CLEARANCE
+    ) -> float:
         """Smallest gap between the legs' thighs and shanks and the body (its box, the wheel
-        at the leg's corner) along a piece [m], as the checker measures it (its bounds, and
-        the exact distance where they come within SELF_CLEARANCE)."""
-        kin, _ = self._kinematics(piece, _CLEARANCE)
+        at the leg's corner) along a piece at ``sigma`` [m], as the checker measures it (its
+        bounds, and the exact distance where they come within SELF_CLEARANCE)."""
+        kin, _ = self._kinematics(piece, sigma)
         geom, pairs = self._self_shapes
         worst = np.inf
         for leg in legs:
             for i, j in pairs[leg]:
                 at_i, at_j = geom.poses(kin, (i, j))
                 gap = pair_bounds(
-                    geom, i, j, at_i, at_j, np.full(_CLEARANCE.size, -np.inf), SELF_CLEARANCE
+                    geom, i, j, at_i, at_j, np.full(sigma.size, -np.inf), SELF_CLEARANCE
                 )
                 near = np.flatnonzero(gap < SELF_CLEARANCE)
                 if near.size:
@@ -697,7 +705,13 @@ class GaitBuilder:
                 f"{PLAN_TORQUE_FRACTION_MAX:.0%} of their torque while "
                 f"{', '.join(LEGS[k] for k in lifted)} is lifted",
             )
-        if min(self.body_clearance(p, range(4)) for p in best[1]) < SELF_CLEARANCE:
+        # The shift moves every leg (a straight body move: a leg folds or unfolds steadily
+        # along it, so a few samples find it); after it only the lifted legs move, and a
+        # swing holds itself clear of the body. The check behind the planner sees the rest.
+        chosen = best[1][0]
+        ends = np.abs(np.stack([chosen.start.solve(self.robot), chosen.end.solve(self.robot)]))
+        folded = [k for k in range(4) if ends[:, 3 * k + 1].max() > FOLDED_HFE]
+        if folded and self.body_clearance(chosen, folded, _SHIFT_SELF) < SELF_CLEARANCE:
             if raised >= BODY_RAISES:
                 raise GaitError(
                     where,
