@@ -859,16 +859,21 @@ class GaitBuilder:
             )
             return self._face_room(plain, leg) + [plain]
 
-        def clear(piece: FeetMove) -> bool:
+        def fits(piece: FeetMove) -> bool:
+            """Clear of the terrain and of the body; a straight rise or a bow out of reach
+            does not fit (the plain curve is tried as it was)."""
             try:
-                return self.clears_terrain(piece, [leg], clearance)
+                return (
+                    self.clears_terrain(piece, [leg], clearance)
+                    and self.body_clearance(piece, [leg]) >= SELF_CLEARANCE
+                )
             except (UnreachableError, JointLimitError):
-                return False  # the straight rise out of reach: the curve as it was
+                return False
 
         for _ in range(16):
             *straight, plain = swings()
             for piece in straight:
-                if clear(piece) and self.body_clearance(piece, [leg]) >= SELF_CLEARANCE:
+                if fits(piece):
                     return self._landed_clear(piece, leg, where)
             if self.clears_terrain(plain, [leg], clearance):
                 if self.body_clearance(plain, [leg]) >= SELF_CLEARANCE:
@@ -879,14 +884,8 @@ class GaitBuilder:
                 )
                 for bow in SWING_BOWS:
                     for bowed in swings(bow):
-                        try:
-                            if (
-                                self.clears_terrain(bowed, [leg], clearance)
-                                and self.body_clearance(bowed, [leg]) >= SELF_CLEARANCE
-                            ):
-                                return self._landed_clear(bowed, leg, where)
-                        except (UnreachableError, JointLimitError):
-                            continue  # bowed out of reach: the next one
+                        if fits(bowed):
+                            return self._landed_clear(bowed, leg, where)
                 # A higher swing only raises the thigh further towards the body.
                 raise GaitError(where, problem)
             lift += 0.03
