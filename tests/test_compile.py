@@ -200,6 +200,48 @@ def test_a_body_that_cannot_rest_on_its_wheels_fails_naming_where():
         compile_mission(parse_mission(text, "gap_then_stones.yaml"))
 
 
+#: A gap, then a 0.076 m case of 0.04 m stones. Crawling off the case, both sprawled front
+#: feet came down just past its end, where their shanks slant back over the stones: the
+#: planner held them only against the case floor, and in MuJoCo they leaned on stones for
+#: 0.4 s on both layouts. A loaded foot off the case must clear the largest stone with its
+#: shank; these front feet now stay on the case for one more cycle.
+STONES_EXIT = """schema_version: 1
+name: stones_exit
+terrain:
+  - {type: flat, length: 1.2}
+  - {type: gap, width: 0.138}
+  - {type: flat, length: 1.5}
+  - {type: stones, length: 0.832, height: 0.076, stone_size: 0.04, seed: 250}
+  - {type: flat, length: 1.5}
+"""
+
+
+def test_a_loaded_foot_off_a_stones_case_keeps_its_shank_over_the_largest_stone():
+    from quadc.gaits.builder import LEG_TERRAIN_CLEARANCE, SHANK_RADIUS
+    from quadc.robot import LEGS
+
+    result = compile_mission(parse_mission(STONES_EXIT, "stones_exit.yaml"))
+    assert result.report.ok, [v.message for v in result.report.violations[:5]]
+    traj, terrain, robot = result.trajectory, result.terrain, result.robot
+    case = next(p for p in terrain.placed if p.segment.type == "stones")
+    worst_top = case.segment.height + case.segment.stone_size
+    kin = robot.kinematics(traj.base_position, traj.base_quat, traj.joints)
+    s = np.linspace(0.0, 1.0, 41)[None, :, None]
+    nearest = np.inf
+    off_case_loaded = 0
+    for k, leg in enumerate(LEGS):
+        foot = kin.positions[f"{leg}_FOOT"]
+        knee = kin.positions[f"{leg}_SHANK"]
+        off = traj.contacts[:, k] & ~((foot[:, 0] >= case.x0) & (foot[:, 0] <= case.x1))
+        shank = knee[off][:, None] + s * (foot[off] - knee[off])[:, None]
+        over = (shank[..., 0] >= case.x0) & (shank[..., 0] <= case.x1)
+        off_case_loaded += int(over.any(axis=1).sum())
+        if over.any():
+            nearest = min(nearest, float((shank[..., 2][over] - SHANK_RADIUS).min() - worst_top))
+    assert off_case_loaded > 0  # shanks do reach over the case from feet beside it
+    assert nearest >= LEG_TERRAIN_CLEARANCE - 1e-9, nearest
+
+
 #: Courses the property test (tests/test_capability_property.py) once found infeasible.
 FOUND = {
     # A short sand case: a steep shank's cylinder reached over the far wall's corner, beside

@@ -124,3 +124,11 @@ def test_a_leg_stepping_out_of_a_sand_case_keeps_off_its_wall_in_physics():
     report = _simulated(SAND_EXIT, "sand_exit.yaml")
     assert report.ok, report.reasons
     assert not report.unexpected_contacts
+
+
+def test_sprawled_front_feet_off_a_stones_case_keep_their_shanks_off_the_stones_in_physics():
+    from tests.test_compile import STONES_EXIT
+
+    report = _simulated(STONES_EXIT, "stones_exit.yaml")
+    assert report.ok, report.reasons
+    assert not report.unexpected_contacts

@@ -39,6 +39,10 @@ SWING_CLEARANCE = 0.06
 #: Longest hip–foot span a planted leg is given, as a fraction of its full reach [-]: Rule 2
 #: would stretch the legs on the lower level straight when one foot is up a step.
 SPAN_LIMIT_FRACTION = 0.93
+#: How far behind its plan the planner holds a crawling robot's shanks against the stones of a
+#: case whose feet stand off it [m] (see :meth:`GaitBuilder.leg_clearance`): over 0.04 m
+#: stones a crawl lags its plan by 4-5 cm at the case's end.
+CRAWL_SHANK_LAG = 0.05
 #: How far a foot sphere may seem to dip into the surface at its own foothold [m]: a rolled
 #: foot resting on a kink, measured at a finite number of points (the check allows 2 mm).
 FOOTHOLD_TOLERANCE = 5e-4
@@ -355,40 +359,55 @@ class GaitBuilder:
         Link axes are sampled from the hip to the knee and on to where the shank's cylinder
         ends above the foot, each point allowed its link's radius. The terrain is its top
         (sand's rim, the largest stone), except for shanks over a case: over stones, which may
-        meet a loose stone, only the case floor counts; over sand, its surface where the feet
-        sink (and the walls' rims).
+        meet a loose stone, only the case floor counts unless the shank's foot is loaded off
+        the case (and while crawling, the largest stone up to :data:`CRAWL_SHANK_LAG` behind
+        then counts too); over sand, its surface where the feet sink (and the walls' rims).
         """
         kin, _ = self._kinematics(piece, sigma)
-
-        def shank_surface(x: np.ndarray) -> np.ndarray:
-            # Over a stones case only its floor: loose stones may touch the shank of a foot
-            # that reaches for that floor (the checker allows it; DESIGN §3).
-            # In a sand case the sand a foot sinks into: the end of its shank sinks with it.
-            return np.where(
-                self.terrain.kind_in(x, ("stones", "sand")),
-                self.terrain.height(x),
-                self.terrain.top(x),
-            )
-
-        s = np.linspace(0.0, 1.0, 7)[None, :, None]
-        shank_end = 1.0 - self.robot.foot_radius / self.robot.legs["LF"].shank
-        names = [LEGS[leg] for leg in legs]
-        if not names:
+        leg_list = list(legs)
+        if not leg_list:
             return np.inf
+        names = [LEGS[leg] for leg in leg_list]
         hip = np.concatenate([kin.positions[f"{name}_THIGH"] for name in names])
         knee = np.concatenate([kin.positions[f"{name}_SHANK"] for name in names])
         foot = np.concatenate([kin.positions[f"{name}_FOOT"] for name in names])
+        s = np.linspace(0.0, 1.0, 7)[None, :, None]
+        shank_end = 1.0 - self.robot.foot_radius / self.robot.legs["LF"].shank
         thigh = hip[:, None] + s * (knee - hip)[:, None]
         shank = knee[:, None] + s * shank_end * (foot - knee)[:, None]
+        # Over a stones case a shank may meet a loose stone only where its foot reaches for
+        # the case floor among them (the checker allows it; DESIGN §3): there only the floor
+        # counts. A loaded foot that stands off the case — a sprawled front foot just past
+        # it, its shank slanting back over the stones — must clear the largest stone, as the
+        # checker and the physics hold it. In a sand case the sand a foot sinks into: the
+        # end of its shank sinks with it.
+        loaded = piece.flags(sigma)[0][:, leg_list].T.ravel()
+        foot_off_stones = ~self.terrain.kind_in(foot[:, 0], ("stones",))
+        stones_count = np.repeat(loaded & foot_off_stones, s.shape[1])
         worst = np.inf
-        for samples, radius, surface in (
-            (thigh, THIGH_RADIUS, self.terrain.top),
-            (shank, SHANK_RADIUS, shank_surface),
+        for samples, radius, strict_shank in (
+            (thigh, THIGH_RADIUS, None),
+            (shank, SHANK_RADIUS, stones_count),
         ):
             flat = samples.reshape(-1, 3)
             # The highest terrain across the link's width: a wall beside it counts.
             du = radius * np.array([-1.0, -0.5, 0.0, 0.5, 1.0])
-            under = surface((flat[:, 0][None, :] + du[:, None]).ravel())
+            xs = (flat[:, 0][None, :] + du[:, None]).ravel()
+            under = self.terrain.top(xs)
+            if strict_shank is not None:
+                strict = np.tile(strict_shank, du.size)
+                if piece.gait == "crawling":
+                    # A crawl lags its plan (MuJoCo: 4-5 cm at a case's end): the stones
+                    # up to CRAWL_SHANK_LAG behind a shank count too.
+                    back = xs - CRAWL_SHANK_LAG
+                    stones_behind = strict & self.terrain.kind_in(back, ("stones",))
+                    under = np.where(
+                        stones_behind, np.maximum(under, self.terrain.top(back)), under
+                    )
+                floor = self.terrain.kind_in(xs, ("sand",)) | (
+                    self.terrain.kind_in(xs, ("stones",)) & ~strict
+                )
+                under = np.where(floor, self.terrain.height(xs), under)
             under = under.reshape(du.size, -1).max(axis=0)
             worst = min(worst, float((flat[:, 2] - radius - under).min()))
         # The edges' corners against the link's cylinder in the x–z plane: beside a steep

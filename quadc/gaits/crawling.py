@@ -44,6 +44,8 @@ WHEEL_EDGE_MARGIN_BEFORE = 0.01
 WHEEL_EDGE_MARGIN_PAST = 0.065
 #: Closest a crawling foot comes to its hip, along x [m] (see :func:`crawl_to`).
 CRAWL_NEAR = 0.2
+#: Longest step of a crawling foot [m].
+MAX_FOOT_STEP = 0.45
 #: A crawling foot aims this fraction of stone_size above a stones case floor [-].
 STONE_LOW = 0.5
 #: Clearance of the feet in phase 4 over the worst-case top [m].
@@ -200,41 +202,105 @@ def crawl_to(b: GaitBuilder, goal_x: float, stride: float = CRAWL_STRIDE) -> Non
     Each cycle starts with phase 4 — the feet forward while the body rests — so that a foot
     always travels where it is far from its hip: the front feet between NEAR and NEAR + d
     ahead of their hips, the hind feet between NEAR and NEAR + d behind theirs. A foot rising
-    close to its hip would need the thigh past the HFE range, straight up.
+    close to its hip would need the thigh past the HFE range, straight up. A front foot that
+    would step off a stones case where its shank, slanting back, cannot clear the stones
+    goes further ahead, or stays on the case for one more cycle (:data:`EXIT_PUSHES`).
     """
     # Feet keep further from edges than walking feet: a sprawled shank slants low over the
     # edge its foot stepped past, and a crawl on stones lags its plan by centimetres.
     margin = b.robot.foot_radius + EDGE_MARGIN + CRAWL_EDGE_EXTRA
     intervals = [(f.x0, f.x1) for f in b.terrain.safe_footholds(margin) if f.x1 > f.x0]
     for x_new in rest_positions(b, float(b.stance.base[0]), goal_x, stride):
-        x = float(b.stance.base[0])
-        d = x_new - x
-        where = f"x = {x:.3f} m (crawling)"
-        targets = {}
-        for leg in range(4):
-            geo = b.robot.legs[LEGS[leg]]
-            offset = CRAWL_NEAR + d if geo.end > 0 else -CRAWL_NEAR
-            want = b.hip_x(leg, x) + offset
-            fx = choose_foothold(intervals, float(b.stance.feet[leg, 0]), want, 0.45)
-            if fx is None:
-                raise GaitError(where, f"{LEGS[leg]} has no safe foothold ahead")
-            targets[leg] = _aim(b, leg, fx)
-        b.add(
-            feet_in_the_air(
-                b,
-                targets,
-                where,
-                gait="crawling",
-                clearance=FEET_CLEARANCE,
-                least=FEET_CLEARANCE_LEAST,
-            ),
+        where = f"x = {float(b.stance.base[0]):.3f} m (crawling)"
+        mark = b.mark()
+        first: GaitError | None = None
+        for push in EXIT_PUSHES:
+            try:
+                _cycle(b, intervals, x_new, push, where)
+                break
+            except GaitError as err:
+                b.undo(mark)
+                first = first or err
+                if not _targets(b, intervals, x_new, 0.0, where)[1]:
+                    raise
+        else:
+            assert first is not None
+            raise first
+
+
+#: How much further ahead the front feet that step off a stones case are put, in turn, when
+#: a cycle cannot be planned with them where they want to be [m]; at last (None) they stay on
+#: the case. A sprawled front foot just past the case slants its shank back over the stones,
+#: which it must clear (the planner's leg clearance holds a loaded foot off a case so, as the
+#: checker and the physics do); a foot among the stones may touch them.
+EXIT_PUSHES: tuple[float | None, ...] = (0.0, 0.02, 0.04, 0.06, 0.08, 0.1, 0.12, None)
+#: How far behind a stones case's end a foothold counts as stepping off it [m]: about the
+#: horizontal reach of a sprawled shank.
+EXIT_REACH = 0.3
+
+
+def _targets(
+    b: GaitBuilder,
+    intervals: list[tuple[float, float]],
+    x_new: float,
+    push: float | None,
+    where: str,
+) -> tuple[dict[int, np.ndarray], bool]:
+    """The feet's targets of the cycle to ``x_new``, and whether some front foot steps off a
+    stones case: such a foot goes ``push`` further ahead, or with None stays on the case, as
+    near its end as its margin allows."""
+    x = float(b.stance.base[0])
+    stones_ends = [p.x1 for p in b.terrain.placed if isinstance(p.segment, Stones)]
+    targets = {}
+    exits = False
+    for leg in range(4):
+        front = b.robot.legs[LEGS[leg]].end > 0
+        offset = CRAWL_NEAR + (x_new - x) if front else -CRAWL_NEAR
+        current = float(b.stance.feet[leg, 0])
+        fx = choose_foothold(intervals, current, b.hip_x(leg, x) + offset, MAX_FOOT_STEP)
+        end = None
+        if front and fx is not None:
+            end = next((e for e in stones_ends if 0.0 <= fx - e <= EXIT_REACH), None)
+        if fx is not None and end is not None:
+            exits = True
+            if push is None:
+                on_case = [iv for iv in intervals if iv[1] <= end]
+                fx = choose_foothold(on_case, current, end, MAX_FOOT_STEP)
+            elif push > 0.0:
+                fx = choose_foothold(intervals, current, fx + push, MAX_FOOT_STEP + push)
+        if fx is None:
+            raise GaitError(where, f"{LEGS[leg]} has no safe foothold ahead")
+        targets[leg] = _aim(b, leg, fx)
+    return targets, exits
+
+
+def _cycle(
+    b: GaitBuilder,
+    intervals: list[tuple[float, float]],
+    x_new: float,
+    push: float | None,
+    where: str,
+) -> None:
+    """One crawling cycle to the rest at ``x_new``: phase 4, then phases 1-3 (see
+    :func:`_targets` for ``push``)."""
+    x = float(b.stance.base[0])
+    targets, _ = _targets(b, intervals, x_new, push, where)
+    b.add(
+        feet_in_the_air(
+            b,
+            targets,
             where,
-        )
-        z_lift = max(_lift_height(b, x, x_new), float(b.stance.base[2]) + 0.02)
-        rest_z, rest_pitch = resting_pose(b, x_new, where)
-        b.move_body(np.array([x, 0.0, z_lift]), 0.0, gait="crawling", body_contact=False)
-        b.move_body(np.array([x_new, 0.0, z_lift]), 0.0, gait="crawling", body_contact=False)
-        b.move_body(np.array([x_new, 0.0, rest_z]), rest_pitch, gait="crawling", body_contact=True)
+            gait="crawling",
+            clearance=FEET_CLEARANCE,
+            least=FEET_CLEARANCE_LEAST,
+        ),
+        where,
+    )
+    z_lift = max(_lift_height(b, x, x_new), float(b.stance.base[2]) + 0.02)
+    rest_z, rest_pitch = resting_pose(b, x_new, where)
+    b.move_body(np.array([x, 0.0, z_lift]), 0.0, gait="crawling", body_contact=False)
+    b.move_body(np.array([x_new, 0.0, z_lift]), 0.0, gait="crawling", body_contact=False)
+    b.move_body(np.array([x_new, 0.0, rest_z]), rest_pitch, gait="crawling", body_contact=True)
 
 
 __all__ = [
