@@ -200,6 +200,47 @@ def test_a_body_that_cannot_rest_on_its_wheels_fails_naming_where():
         compile_mission(parse_mission(text, "gap_then_stones.yaml"))
 
 
+#: A slope up, then a doorsill lower than the knee rule's 8 cm for a step up (seed 11 of
+#: bench/random_courses.py). Stepping down off it with their knees backward, RF's and RH's
+#: shanks lay on the sill's corner in MuJoCo: planned 24 and 11 mm off, with the body 3 cm
+#: behind its plan. A drop off a doorsill or a stair of 4 cm now bends the knee forward.
+LOW_SILL_AFTER_A_SLOPE = """schema_version: 1
+name: low_sill
+terrain:
+  - {type: flat, length: 1.2}
+  - {type: slope, length: 0.98, angle_deg: 11.46}
+  - {type: flat, length: 1.5}
+  - {type: doorsill, height: 0.066, depth: 0.3}
+  - {type: flat, length: 1.5}
+"""
+
+
+def test_a_low_doorsill_is_stepped_off_with_the_knees_forward_and_a_sand_case_is_not():
+    result = compile_mission(parse_mission(LOW_SILL_AFTER_A_SLOPE, "low_sill.yaml"))
+    assert result.report.ok, [v.message for v in result.report.violations[:5]]
+    traj, terrain = result.trajectory, result.terrain
+    sill = next(p for p in terrain.placed if p.segment.type == "doorsill")
+    feet = result.robot.kinematics(traj.base_position, traj.base_quat, traj.joints).feet()
+    # Every foot that stands past the sill, on the flat below it, has its knee forward.
+    past = (
+        traj.contacts
+        & (feet[..., 0] > sill.x1)
+        & (traj.base_position[:, 0] < sill.x1 + 0.6)[:, None]
+    )
+    assert past.any()
+    assert set(traj.configuration[past.all(axis=1)]) <= {"forward_standing"}
+    assert "forward_standing" in configuration_sequence(traj)
+    # A 7 cm sand case's rim is stepped off as it was stepped onto: no flip.
+    sand = LOW_SILL_AFTER_A_SLOPE.replace(
+        "{type: slope, length: 0.98, angle_deg: 11.46}", "{type: flat, length: 0.98}"
+    ).replace(
+        "{type: doorsill, height: 0.066, depth: 0.3}",
+        "{type: sand, length: 1.0, height: 0.07, sink: 0.02}",
+    )
+    sequence = configuration_sequence(compile_mission(parse_mission(sand, "sand.yaml")).trajectory)
+    assert sequence == ["backward_standing"], sequence
+
+
 #: A gap, then a 0.076 m case of 0.04 m stones. Crawling off the case, both sprawled front
 #: feet came down just past its end, where their shanks slant back over the stones: the
 #: planner held them only against the case floor, and in MuJoCo they leaned on stones for

@@ -132,3 +132,11 @@ def test_sprawled_front_feet_off_a_stones_case_keep_their_shanks_off_the_stones_
     report = _simulated(STONES_EXIT, "stones_exit.yaml")
     assert report.ok, report.reasons
     assert not report.unexpected_contacts
+
+
+def test_a_low_doorsill_after_a_slope_up_is_stepped_off_clear_of_its_corner_in_physics():
+    from tests.test_compile import LOW_SILL_AFTER_A_SLOPE
+
+    report = _simulated(LOW_SILL_AFTER_A_SLOPE, "low_sill.yaml")
+    assert report.ok, report.reasons
+    assert not report.unexpected_contacts

@@ -36,6 +36,11 @@ from quadc.robot import LEGS
 #: [m]: a riser lower than a quarter of the shank cannot catch it, so sand and stones cases
 #: (7 cm) are stepped onto without switching, as in the paper (§V-B).
 KNEE_RULE_STEP = 0.08
+#: ... and the drop off a doorsill or a stair that does [m]: stepping 6.6 cm down off a
+#: doorsill after a slope up (the body 3 cm behind its plan, backward_standing creeping back),
+#: a knee bent backward laid its shank on the sill's corner for 1.9 s in MuJoCo; planned, it
+#: stood 24 mm off.
+KNEE_RULE_DROP = 0.04
 
 
 @dataclass(frozen=True)
@@ -279,14 +284,20 @@ def _apply_knee_rule(b: GaitBuilder, leg: int, target: np.ndarray, where: str) -
     start = b.stance.feet[leg]
     rise = float(target[2] - start[2])
     xs = np.linspace(float(start[0]), float(target[0]), 33)
-    peak = float(np.nanmax(b.terrain.top(xs), initial=-np.inf))
-    drop = peak + b.robot.foot_radius - float(target[2])
+    tops = b.terrain.top(xs)
+    peak = int(np.argmax(tops))
+    drop = float(tops[peak]) + b.robot.foot_radius - float(target[2])
+    # Off a hard edge (a doorsill, a stair) a knee bent backward slants its shank forward over
+    # the edge behind the foot: a drop of KNEE_RULE_DROP already brings it within what the
+    # open-loop replay drifts (~3 cm). A case's rim is stepped off as onto it.
+    case = bool(b.terrain.kind_in(xs[peak : peak + 1], ("sand", "stones"))[0])
+    least_drop = KNEE_RULE_STEP if case else KNEE_RULE_DROP
     knee = int(b.stance.knees[leg])
-    lower = rise < -KNEE_RULE_STEP or drop > KNEE_RULE_STEP
+    lower = rise < -least_drop or drop > least_drop
     if (rise > KNEE_RULE_STEP and knee > 0) or (lower and knee < 0):
         b.events.append((float(b.stance.base[0]), f"{LEGS[leg]} knee flip"))
         flip_leg(b, leg, where)
         b.stance = b.stance.with_(configuration=configuration_of(b.stance.knees))
 
 
-__all__ = ["KNEE_RULE_STEP", "WalkParams", "walk_to"]
+__all__ = ["KNEE_RULE_DROP", "KNEE_RULE_STEP", "WalkParams", "walk_to"]
