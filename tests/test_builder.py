@@ -153,8 +153,13 @@ def test_the_region_distance_is_the_distance_to_the_terrain():
     assert np.allclose(measured, np.where(inside, -brute, brute), atol=1e-4)
 
 
-def test_a_foot_climbing_a_face_rises_straight_up_past_it_when_the_curve_comes_near():
-    from quadc.gaits.builder import LEG_TERRAIN_CLEARANCE, RISING_FACE_GAP, LegTerrainError
+def test_a_foot_climbing_a_face_rises_back_from_it_when_the_curve_comes_near():
+    from quadc.gaits.builder import (
+        LEG_TERRAIN_CLEARANCE,
+        MAX_RETREAT,
+        RISING_FACE_GAP,
+        LegTerrainError,
+    )
     from quadc.gaits.motion import FeetMove
 
     mission = parse_mission(COURSE.replace("height: 0.2", "height: 0.12"), "sill.yaml")
@@ -176,13 +181,22 @@ def test_a_foot_climbing_a_face_rises_straight_up_past_it_when_the_curve_comes_n
     lift, land, _ = piece.shapes[0]
     curve = FeetMove(stance, {0: (target, lift, land)}, gait="walking")
     assert b.rising_room(curve, 0)[0] < RISING_FACE_GAP  # the plain curve comes nearer
-    assert piece.curves[0].rise > 0.12  # so this one rises straight up first...
-    room = b.rising_room(piece, 0)[0]
-    assert room == pytest.approx(start_gap, abs=1e-3)  # ...keeping the room it starts with
+    rising = piece.curves[0]
+    assert rising.rise > 0.12 and rising.retreat is not None  # so this one rises first...
+    back = RISING_FACE_GAP - start_gap  # ...moving back by what the room lacks
+    assert back < MAX_RETREAT
+    assert np.allclose(rising.retreat, [-back, 0.0, 0.0], atol=1e-3)
     path = piece.foot_paths(np.linspace(0.0, 1.0, 2001))[:, 0]
-    below = path[path[:, 2] - r < 0.12 + 0.01]  # the sphere under the sill's top, and 1 cm
-    below = below[below[:, 0] < 0.37]  # before it is over the sill
-    assert np.array_equal(below[:, 0], np.full(len(below), feet[0, 0]))
+    assert path[:, 0].min() == pytest.approx(feet[0, 0] - back, abs=1e-3)  # never further back
+    # While the sphere is under the sill's top (and 1 cm) the foot only moves away from the
+    # face, and it passes the top RISING_FACE_GAP from it.
+    first_over = int(np.argmax(path[:, 2] - r >= 0.12 + 0.01))
+    assert np.all(np.diff(path[:first_over, 0]) <= 1e-12)
+    room_at_top = 0.37 - (path[first_over, 0] + r)
+    assert room_at_top == pytest.approx(RISING_FACE_GAP, abs=1e-3)
+    # The path is C¹: no jump of the foot's speed along s at the rise's end.
+    speed = np.linalg.norm(np.diff(path, axis=0), axis=1)
+    assert np.abs(np.diff(speed)).max() < 0.05 * speed.max()
     # On the flat the curve is kept.
     flat = b.swing_piece(stance, 2, stance.feet[2] + [0.15, 0.0, 0.0], gait="walking")
     assert flat.curves[2].rise == 0.0 and b.rising_room(flat, 2)[0] == np.inf

@@ -93,3 +93,26 @@ def test_a_swing_that_rises_straight_first_is_c1_and_ends_where_the_curve_does()
     assert np.abs(np.diff(speed)).max() < 1e-2 * speed.max()
     direction = np.diff(path, axis=0) / (speed[:, None] / (s.size - 1))
     assert np.abs(np.diff(direction, axis=0)).max() < 1e-2
+
+
+def test_a_swing_that_rises_back_first_is_c1_leaves_at_45_degrees_and_ends_where_the_curve_does():
+    from quadc.gaits.motion import swing_curve
+
+    start, end = np.array([0.3, -0.2, 0.03]), np.array([0.55, -0.1, 0.23])
+    back = 0.03
+    risen = swing_curve(start, end, 0.3, 0.1, 0.0, 0.21, back)
+    s = np.linspace(0.0, 1.0, 20001)
+    path = risen.at(s)
+    assert np.allclose(path[[0, -1]], [start, end], atol=1e-12)
+    ahead = (end - start)[:2] / np.linalg.norm((end - start)[:2])
+    k = int(np.argmax(path[:, 2] >= start[2] + 0.21 - 1e-9))  # the top of the rise
+    assert np.allclose(path[k, :2], start[:2] - back * ahead, atol=1e-6)  # back along the swing
+    along = (path[:, :2] - start[:2]) @ ahead
+    assert along.min() == pytest.approx(-back, abs=1e-6)  # and never further back
+    assert np.all(np.diff(along[: k + 1]) <= 1e-12)  # away from the face all the way up
+    first = path[1] - path[0]
+    assert np.hypot(*first[:2]) == pytest.approx(first[2], rel=1e-3)  # 45° back and up
+    speed = np.linalg.norm(np.diff(path, axis=0), axis=1) * (s.size - 1)
+    assert np.abs(np.diff(speed)).max() < 1e-2 * speed.max()
+    direction = np.diff(path, axis=0) / (speed[:, None] / (s.size - 1))
+    assert np.abs(np.diff(direction, axis=0)).max() < 1e-2

@@ -140,3 +140,25 @@ def test_a_low_doorsill_after_a_slope_up_is_stepped_off_clear_of_its_corner_in_p
     report = _simulated(LOW_SILL_AFTER_A_SLOPE, "low_sill.yaml")
     assert report.ok, report.reasons
     assert not report.unexpected_contacts
+
+
+#: A gentle slope down, then a doorsill (seed 12 of bench/random_courses.py): forward_standing
+#: down the slope and across the flat, the body walked 3.5 cm ahead of its plan; RF, planned
+#: 2.8 cm from the sill's face when it lifted (its foot had rolled 2 cm towards it), stood
+#: against the face in MuJoCo and dragged up it for 0.47 s. A foot rising past a face now
+#: moves back from it first, to rise 6 cm from it.
+SLOPE_DOWN_THEN_SILL = """schema_version: 1
+name: slope_down_then_sill
+terrain:
+  - {type: flat, length: 1.2}
+  - {type: slope, length: 0.914, angle_deg: -3.67}
+  - {type: flat, length: 1.5}
+  - {type: doorsill, height: 0.176, depth: 0.4}
+  - {type: flat, length: 1.5}
+"""
+
+
+def test_a_foot_lifting_off_against_a_doorsills_face_comes_away_from_it_in_physics():
+    report = _simulated(SLOPE_DOWN_THEN_SILL, "slope_down_then_sill.yaml")
+    assert report.ok, report.reasons
+    assert not report.unexpected_contacts

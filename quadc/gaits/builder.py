@@ -92,11 +92,20 @@ FOLDED_HFE = 1.0
 #: the checker's contact tolerance (2 mm) and as much again.
 FREE_FOOT_CLEARANCE = 0.004
 #: Horizontal room a foot rising past the face of higher terrain ahead keeps from it while
-#: below the face's top, where its foothold allows [m]. A walking body drifts from its plan
-#: (in MuJoCo about 1.5 cm per metre forward_standing, from the servos' compliance: twice the
-#: gain halves it), and a foot that meets the face it climbs stumbles; a curve that comes
-#: nearer rises straight up first (:func:`~quadc.gaits.motion.swing_curve`).
-RISING_FACE_GAP = 0.03
+#: below the face's top, where it can [m]. A walking body drifts from its plan (in MuJoCo
+#: about 1.5 cm per metre forward_standing, from the servos' compliance: twice the gain
+#: halves it; 3.5 cm ahead after 2.4 m), and a foot that meets the face it climbs stumbles or
+#: drags up it. A curve that comes nearer rises first: up and back from its foothold by what
+#: the room lacks, up to MAX_RETREAT, or else straight up
+#: (:func:`~quadc.gaits.motion.swing_curve`).
+RISING_FACE_GAP = 0.06
+#: ... and from a slope that rises ahead, straight up [m]: moving back first made the robot
+#: fall climbing the steepest slope (20.9°) in MuJoCo.
+RISING_SLOPE_GAP = 0.03
+#: Farthest a rising foot moves back from its foothold to keep RISING_FACE_GAP [m].
+MAX_RETREAT = 0.04
+#: Least retreat worth its path [m].
+MIN_RETREAT = 0.005
 #: How far over the highest top before its landing a straight rise lifts a foot [m].
 RISE_OVER_TOP = 0.01
 #: Least gap the planner leaves between a thigh or shank and the terrain [m]: room for the
@@ -861,11 +870,11 @@ class GaitBuilder:
         """A swing of one foot to ``target`` that clears the terrain by ``clearance``.
 
         The foot rises higher until it clears the terrain. A foot climbing a face that the
-        curve would pass nearer than RISING_FACE_GAP rises straight up past it first, when that
-        clears too (:meth:`rising_room`). A swing that would bring the leg's thigh or shank
-        within SELF_CLEARANCE of the body (a foot lifted high beside a body shifted and pitched
-        over steep stairs) bows its path sideways by the first of SWING_BOWS that keeps it
-        clear, or fails (GaitError).
+        curve would pass nearer than RISING_FACE_GAP rises past it first, moving back from it
+        or straight up, when that clears too (:meth:`rising_room`, :meth:`_face_room`). A
+        swing that would bring the leg's thigh or shank within SELF_CLEARANCE of the body (a
+        foot lifted high beside a body shifted and pitched over steep stairs) bows its path
+        sideways by the first of SWING_BOWS that keeps it clear, or fails (GaitError).
         """
         start = stance.feet[leg]
         top_start = max(float(start[2]), float(target[2]))
@@ -927,19 +936,35 @@ class GaitBuilder:
         return piece
 
     def _face_room(self, piece: FeetMove, leg: int) -> list[FeetMove]:
-        """The swing rising straight up past the face it climbs, when the curve comes nearer
-        than RISING_FACE_GAP to that face and the straight rise leaves more room; else none."""
+        """The swings rising past the face it climbs first, when the curve comes nearer than
+        RISING_FACE_GAP to that face: up and back by what the room at the foothold lacks of
+        RISING_FACE_GAP (at most MAX_RETREAT), then straight up if that leaves more room than
+        the curve; else none. Up a slope only straight, within RISING_SLOPE_GAP."""
         room, rise = self.rising_room(piece, leg)
-        if room >= RISING_FACE_GAP or rise <= 0.0:
+        x0, x1 = sorted((float(piece.start.feet[leg, 0]), float(piece.end.feet[leg, 0])))
+        # A face proper (a riser, a doorsill's, a case's wall); a slope that rises ahead is
+        # passed as before, straight up only where the curve comes within RISING_SLOPE_GAP.
+        face = any(e.direction == "up" and x0 < e.x < x1 for e in self.terrain.edges)
+        if room >= (RISING_FACE_GAP if face else RISING_SLOPE_GAP) or rise <= 0.0:
             return []
         lift, land, bow = piece.shapes[leg]
-        straight = FeetMove(
-            piece.start,
-            {leg: (piece.end.feet[leg], lift, land, bow, rise)},
-            gait=piece.gait,
-            configuration=piece.configuration,
-        )
-        return [straight] if self.rising_room(straight, leg)[0] > room else []
+        target = piece.end.feet[leg]
+
+        def rising(back: float) -> FeetMove:
+            return FeetMove(
+                piece.start,
+                {leg: (target, lift, land, bow, rise, back)},
+                gait=piece.gait,
+                configuration=piece.configuration,
+            )
+
+        straight = rising(0.0)
+        at_foothold = self.rising_room(straight, leg)[0]
+        out = [straight] if at_foothold > room else []
+        back = min(MAX_RETREAT, RISING_FACE_GAP - at_foothold)
+        if face and back >= MIN_RETREAT:
+            out.insert(0, rising(back))
+        return out
 
     def rising_room(self, piece: FeetMove, leg: int) -> tuple[float, float]:
         """How near a swinging foot comes to the face of the higher terrain it steps onto, before

@@ -409,16 +409,25 @@ def bezier(points: tuple[np.ndarray, ...], s: np.ndarray) -> np.ndarray:
 
 @dataclass(frozen=True)
 class SwingCurve:
-    """A foot's swing path at s ∈ [0, 1]: straight up by ``rise`` [m], then the cubic Bézier of
-    ``points`` (whose first point is the top of that straight rise).
+    """A foot's swing path at s ∈ [0, 1]: up by ``rise`` [m] (straight, or moving away from
+    where it goes by ``retreat``), then the cubic Bézier of ``points`` (whose first point is
+    the top of that rise).
 
-    The straight part takes the share of s that makes the foot's speed along the path the
-    same on both sides of the join (the Bézier leaves vertically at 3 |P1 − P0|), so the path
-    is C¹ in s and a time law along it keeps the joint velocities continuous.
+    A retreating rise is a cubic Bézier that leaves back and up at 45° and arrives at its top
+    vertically, ``retreat`` behind the start: a foot lifting off against the face it climbs
+    (a replay that crept ahead of its plan) comes away from the face at once, and rises clear
+    of it.
+
+    The rise takes the share of s that makes the foot's speed along the path the same on both
+    sides of the join (both parts are vertical there; the Bézier leaves at 3 |P1 − P0|, the
+    rise arrives at ``rise`` per unit of its own parameter), so the path is C¹ in s and a time
+    law along it keeps the joint velocities continuous.
     """
 
     points: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
     rise: float = 0.0
+    #: Horizontal offset (3,) of the rise's top from the start [m]; None: straight up.
+    retreat: np.ndarray | None = None
 
     def at(self, s: np.ndarray) -> np.ndarray:
         """Points (M, 3) of the path at s (M,)."""
@@ -428,9 +437,23 @@ class SwingCurve:
         split = self.rise / (self.rise + 3.0 * float(np.linalg.norm(p1 - p0)))
         up = s < split
         out = np.empty((s.shape[0], 3))
-        out[up] = p0 + np.outer(s[up] / split - 1.0, [0.0, 0.0, self.rise])
+        if self.retreat is not None:
+            out[up] = bezier(self._rising(), s[up] / split)
+        else:
+            out[up] = p0 + np.outer(s[up] / split - 1.0, [0.0, 0.0, self.rise])
         out[~up] = bezier(self.points, (s[~up] - split) / (1.0 - split))
         return out
+
+    def _rising(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Control points of the retreating rise: back and up at 45° from the start, then
+        vertical into the top of the rise at ``rise`` per unit of its parameter."""
+        assert self.retreat is not None
+        top = self.points[0]
+        third = np.array([0.0, 0.0, self.rise / 3.0])
+        start = top - 3.0 * third - self.retreat
+        back = float(np.linalg.norm(self.retreat))
+        lean = np.array([0.0, 0.0, min(back, self.rise / 3.0)])
+        return start, start + self.retreat + lean, top - third, top
 
 
 def swing_curve(
@@ -440,14 +463,21 @@ def swing_curve(
     land: float,
     bow: float = 0.0,
     rise: float = 0.0,
+    back: float = 0.0,
 ) -> SwingCurve:
     """The swing from ``start`` to ``end``: :func:`bezier_swing`'s curve, or with ``rise`` > 0 a
-    straight rise of that height first and the curve from its top, whose first control point
-    stays ``lift`` above ``start``, and at least 2 cm above the top of the rise."""
+    rise of that height first (straight up, or ``back`` away from ``end`` horizontally, see
+    :class:`SwingCurve`) and the curve from its top, whose first control point stays ``lift``
+    above ``start``, and at least 2 cm above the top of the rise."""
     if rise <= 0.0:
         return SwingCurve(bezier_swing(start, end, lift, land, bow))
     top = start + np.array([0.0, 0.0, rise])
-    return SwingCurve(bezier_swing(top, end, max(lift - rise, 0.02), land, bow), rise)
+    retreat = None
+    if back > 0.0:
+        ahead = np.array([end[0] - start[0], end[1] - start[1], 0.0])
+        retreat = -back * ahead / max(float(np.linalg.norm(ahead)), 1e-12)
+        top = top + retreat
+    return SwingCurve(bezier_swing(top, end, max(lift - rise, 0.02), land, bow), rise, retreat)
 
 
 class FeetMove(Piece):
@@ -456,7 +486,7 @@ class FeetMove(Piece):
     Args:
         start: the stance before.
         moves: leg index → (target foot centre (3,), lift [m], land [m]), and optionally a
-            sideways bow [m] (:func:`bezier_swing`) and a straight rise first [m]
+            sideways bow [m] (:func:`bezier_swing`), a rise first [m] and its retreat [m]
             (:func:`swing_curve`).
         gait: gait label.
         configuration: configuration label while moving.
@@ -471,7 +501,8 @@ class FeetMove(Piece):
             int,
             tuple[np.ndarray, float, float]
             | tuple[np.ndarray, float, float, float]
-            | tuple[np.ndarray, float, float, float, float],
+            | tuple[np.ndarray, float, float, float, float]
+            | tuple[np.ndarray, float, float, float, float, float],
         ],
         *,
         gait: str,
