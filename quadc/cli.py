@@ -34,7 +34,7 @@ class CliError(click.ClickException):
 
     def __init__(self, error: QuadcError) -> None:
         super().__init__(error.message)
-        self.exit_code = error.exit_code
+        self.exit_code = error.exit_code  # type: ignore[misc]  # click: a class default, set per error
 
     def show(self, file: Any = None) -> None:
         click.echo(f"error: {self.message}", err=True)

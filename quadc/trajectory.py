@@ -385,8 +385,8 @@ class Trajectory:
         joints: Any,
         contacts: Any = True,
         body_contact: Any = False,
-        configuration: str | Sequence[str],
-        gait: str | Sequence[str],
+        configuration: str | Sequence[str] | np.ndarray,
+        gait: str | Sequence[str] | np.ndarray,
     ) -> Trajectory:
         """A Trajectory whose time is exactly ``arange(N) / meta.rate_hz``.
 

@@ -15,6 +15,7 @@ from quadc.mission import parse_mission
 from quadc.sim import SimReport, alternate_seed, simulate
 from tests.missions import REFERENCE, compiled
 from tests.tables import packaged_robot
+from tests.test_compile import LOW_SILL_AFTER_A_SLOPE, STONES_EXIT
 
 #: Missions with stones cases, simulated on a second layout too.
 WITH_STONES = ("course", "sand_stones")
@@ -71,23 +72,54 @@ def _simulated(text: str, file: str) -> SimReport:
     )
 
 
-#: One step down, then a doorsill near the height limit. The body walks ~2 cm ahead of its
-#: plan after the step (forward_standing creeps ~1.5 cm per metre on the servos'
-#: compliance), and a foot whose swing curved forward 1.1 cm from the sill's face met it and
-#: the robot fell at t = 183 s; the feet now rise straight up past the face.
-STEP_DOWN_THEN_SILL = """schema_version: 1
-name: step_down_then_sill
-terrain:
-  - {type: flat, length: 1.2}
-  - {type: stairs, steps: 1, rise: -0.15, run: 0.3}
-  - {type: flat, length: 1.5}
-  - {type: doorsill, height: 0.202, depth: 0.308}
-  - {type: flat, length: 1.5}
-"""
+def _course(*obstacles: str) -> str:
+    """A course as the property test draws them: 1.2 m of flat, then each obstacle followed by
+    1.5 m of flat."""
+    lines = ["schema_version: 1", "terrain:", "  - {type: flat, length: 1.2}"]
+    for obstacle in obstacles:
+        lines += [f"  - {obstacle}", "  - {type: flat, length: 1.5}"]
+    return "\n".join(lines) + "\n"
 
 
-def test_a_high_doorsill_after_a_step_down_is_climbed_in_physics():
-    report = _simulated(STEP_DOWN_THEN_SILL, "sill.yaml")
+#: Courses within the capability that once failed in physics (most from
+#: bench/random_courses.py --simulate), each with what it did and what changed.
+FOUND_IN_PHYSICS = {
+    # One step down, then a doorsill near the height limit. The body walks ~2 cm ahead of its
+    # plan after the step (forward_standing creeps ~1.5 cm per metre on the servos'
+    # compliance), and a foot whose swing curved forward 1.1 cm from the sill's face met it
+    # and the robot fell at t = 183 s; the feet now rise past the face first.
+    "a_high_doorsill_after_a_step_down": _course(
+        "{type: stairs, steps: 1, rise: -0.15, run: 0.3}",
+        "{type: doorsill, height: 0.202, depth: 0.308}",
+    ),
+    # Out of a 6.6 cm sand case, too low for the knee rule: LF, its knee backward, landed 7.5
+    # cm past the far wall with its shank 9 mm over the wall's corner as planned; the body,
+    # 1.4 cm behind its plan, landed the foot as much short and the shank lay on the wall for
+    # 1.7 s. A landed leg now keeps 1.5 cm where a nudged foothold allows it.
+    "a_leg_stepping_out_of_a_sand_case": _course(
+        "{type: sand, length: 1.087, height: 0.066, sink: 0.009}"
+    ),
+    # Sprawled front feet stepping off a stones case leaned their shanks on its stones
+    # (tests/test_compile.py, STONES_EXIT).
+    "sprawled_front_feet_off_a_stones_case": STONES_EXIT,
+    # Knees backward, stepping down off a low doorsill after a slope up laid two shanks on
+    # its corner (tests/test_compile.py, LOW_SILL_AFTER_A_SLOPE).
+    "a_low_doorsill_after_a_slope_up": LOW_SILL_AFTER_A_SLOPE,
+    # A gentle slope down, then a doorsill (seed 12): forward_standing down the slope and
+    # across the flat, the body walked 3.5 cm ahead of its plan; RF, planned 2.8 cm from the
+    # sill's face when it lifted (its foot had rolled 2 cm towards it), stood against the
+    # face and dragged up it for 0.47 s. A foot rising past a face now moves back from it
+    # first, to rise 6 cm from it.
+    "a_foot_lifting_off_against_a_doorsills_face": _course(
+        "{type: slope, length: 0.914, angle_deg: -3.67}",
+        "{type: doorsill, height: 0.176, depth: 0.4}",
+    ),
+}
+
+
+@pytest.mark.parametrize("name", sorted(FOUND_IN_PHYSICS))
+def test_courses_that_once_failed_in_physics_carry_the_robot_across(name):
+    report = _simulated(FOUND_IN_PHYSICS[name], f"{name}.yaml")
     assert report.ok, report.reasons
     assert not report.fell and not report.unexpected_contacts
 
@@ -105,60 +137,3 @@ def test_the_steepest_slope_within_the_capability_is_walked_in_physics(sign):
     report = _simulated(text, "steepest.yaml")
     assert report.ok, report.reasons
     assert report.max_position_error <= 0.12  # 0.061 m up, 0.091 m down when calibrated
-
-
-#: Out of a 6.6 cm sand case, too low for the knee rule: LF, its knee backward, landed 7.5
-#: cm past the far wall with its shank 9 mm over the wall's corner as planned; the body, 1.4
-#: cm behind its plan, landed the foot as much short and the shank lay on the wall for 1.7 s.
-#: A landed leg now keeps 1.5 cm where a nudged foothold allows it.
-SAND_EXIT = """schema_version: 1
-name: sand_exit
-terrain:
-  - {type: flat, length: 1.2}
-  - {type: sand, length: 1.087, height: 0.066, sink: 0.009}
-  - {type: flat, length: 1.5}
-"""
-
-
-def test_a_leg_stepping_out_of_a_sand_case_keeps_off_its_wall_in_physics():
-    report = _simulated(SAND_EXIT, "sand_exit.yaml")
-    assert report.ok, report.reasons
-    assert not report.unexpected_contacts
-
-
-def test_sprawled_front_feet_off_a_stones_case_keep_their_shanks_off_the_stones_in_physics():
-    from tests.test_compile import STONES_EXIT
-
-    report = _simulated(STONES_EXIT, "stones_exit.yaml")
-    assert report.ok, report.reasons
-    assert not report.unexpected_contacts
-
-
-def test_a_low_doorsill_after_a_slope_up_is_stepped_off_clear_of_its_corner_in_physics():
-    from tests.test_compile import LOW_SILL_AFTER_A_SLOPE
-
-    report = _simulated(LOW_SILL_AFTER_A_SLOPE, "low_sill.yaml")
-    assert report.ok, report.reasons
-    assert not report.unexpected_contacts
-
-
-#: A gentle slope down, then a doorsill (seed 12 of bench/random_courses.py): forward_standing
-#: down the slope and across the flat, the body walked 3.5 cm ahead of its plan; RF, planned
-#: 2.8 cm from the sill's face when it lifted (its foot had rolled 2 cm towards it), stood
-#: against the face in MuJoCo and dragged up it for 0.47 s. A foot rising past a face now
-#: moves back from it first, to rise 6 cm from it.
-SLOPE_DOWN_THEN_SILL = """schema_version: 1
-name: slope_down_then_sill
-terrain:
-  - {type: flat, length: 1.2}
-  - {type: slope, length: 0.914, angle_deg: -3.67}
-  - {type: flat, length: 1.5}
-  - {type: doorsill, height: 0.176, depth: 0.4}
-  - {type: flat, length: 1.5}
-"""
-
-
-def test_a_foot_lifting_off_against_a_doorsills_face_comes_away_from_it_in_physics():
-    report = _simulated(SLOPE_DOWN_THEN_SILL, "slope_down_then_sill.yaml")
-    assert report.ok, report.reasons
-    assert not report.unexpected_contacts

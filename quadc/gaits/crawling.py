@@ -191,8 +191,9 @@ def _aim(b: GaitBuilder, leg: int, x: float) -> np.ndarray:
     """
     p = b.foot_on_ground(leg, x)
     seg = int(b.terrain.segment_at(x))
-    if seg >= 0 and isinstance(b.terrain.segments[seg], Stones):
-        p[2] += STONE_LOW * b.terrain.segments[seg].stone_size
+    segment = b.terrain.segments[seg] if seg >= 0 else None
+    if isinstance(segment, Stones):
+        p[2] += STONE_LOW * segment.stone_size
     return p
 
 

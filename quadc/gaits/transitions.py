@@ -18,6 +18,7 @@
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -138,8 +139,13 @@ def _flip_candidate(
     lifted = foot + np.array([0.0, 0.0, lift])
     unload = stance.contacts.copy()
     unload[leg] = False
-    label = {"gait": "transition", "configuration": "switching"}
-    up = FeetMove(stance, {leg: (lifted, lift / 3, -lift / 3)}, contacts=unload, **label)
+    up = FeetMove(
+        stance,
+        {leg: (lifted, lift / 3, -lift / 3)},
+        contacts=unload,
+        gait="transition",
+        configuration="switching",
+    )
     pieces: list[Piece] = [up]
     q_up = up.end.solve(b.robot)
     rot = quat_to_matrix(stance.quat[None])[0]
@@ -173,7 +179,13 @@ def _flip_candidate(
         check_leg_limits(geo, target[3 * leg : 3 * leg + 3], context=where)
         kin = b.robot.kinematics(current.base[None], current.quat[None], target[None])
         move = JointMove(
-            current, target, kin.feet()[0], knees, start_joints=current.solve(b.robot), **label
+            current,
+            target,
+            kin.feet()[0],
+            knees,
+            gait="transition",
+            configuration="switching",
+            start_joints=current.solve(b.robot),
         )
         if (
             b.leg_clearance(move, [leg]) < LEG_CLEARANCE
@@ -191,7 +203,8 @@ def _flip_candidate(
         {leg: (foot, -lift / 3, lift / 3)},
         knees=new_knees,
         contacts=stance.contacts,
-        **label,
+        gait="transition",
+        configuration="switching",
     )
     pieces.append(down)
     return pieces
@@ -216,7 +229,7 @@ def switch_knees(b: GaitBuilder, wanted: np.ndarray, where: str) -> None:
         desired = float(b.stance.feet[:, 0].mean())
         b.shift_for(
             [leg],
-            lambda s, leg=leg: flip_pieces(b, s, leg, where),
+            functools.partial(_flip_pieces_of, b, leg, where),
             base_z=base_z,
             pitch=pitch,
             desired_x=desired,
@@ -263,6 +276,22 @@ def flip_leg(b: GaitBuilder, leg: int, where: str) -> None:
     b.stance = b.stance.with_(configuration=configuration_of(b.stance.knees))
 
 
+def _flip_pieces_of(b: GaitBuilder, leg: int, where: str, stance: Stance) -> list[Piece]:
+    """:func:`flip_pieces` with the stance last, for :meth:`GaitBuilder.shift_for`."""
+    return flip_pieces(b, stance, leg, where)
+
+
+def _step_pieces(
+    b: GaitBuilder, leg: int, target: np.ndarray, where: str, configuration: str, stance: Stance
+) -> list[Piece]:
+    """A transition step's swing from ``stance``, for :meth:`GaitBuilder.shift_for`."""
+    return [
+        b.swing_piece(
+            stance, leg, target, gait="transition", where=where, configuration=configuration
+        )
+    ]
+
+
 def _step_feet(b: GaitBuilder, targets: np.ndarray, where: str, configuration: str) -> None:
     """Move each foot to its target, one at a time under static balance (transition steps)."""
     for leg in LEG_ORDER:
@@ -271,11 +300,7 @@ def _step_feet(b: GaitBuilder, targets: np.ndarray, where: str, configuration: s
             continue
         b.shift_for(
             [leg],
-            lambda s, leg=leg, target=target: [
-                b.swing_piece(
-                    s, leg, target, gait="transition", where=where, configuration=configuration
-                )
-            ],
+            functools.partial(_step_pieces, b, leg, target, where, configuration),
             base_z=b.stance.base[2],
             pitch=b.stance.pitch,
             desired_x=float(b.stance.base[0]),

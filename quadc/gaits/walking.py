@@ -16,6 +16,7 @@ foothold is lower bends it forward; the flip happens in place before the swing
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -60,13 +61,18 @@ class WalkParams:
     gait: str = "walking"
 
 
+#: Called before each swing with (leg, target x [m], where): the planner's whole-robot
+#: configuration switches hook in here.
+BeforeSwing = Callable[[int, float, str], None]
+
+
 def walk_to(
     b: GaitBuilder,
     goal_x: float,
-    params_at: callable,  # type: ignore[valid-type]
+    params_at: Callable[[float], WalkParams],
     *,
     knee_rule: bool = True,
-    before_swing: callable | None = None,  # type: ignore[valid-type]
+    before_swing: BeforeSwing | None = None,
 ) -> None:
     """Walk until the body centre stands at ``goal_x`` with the feet under the hips.
 
@@ -85,7 +91,7 @@ def walk_to(
         done = np.abs(b.stance.feet[:, 0] - feet_home).max() < 1e-6 and abs(x - goal_x) < 1e-6
         if done:
             return
-        params: WalkParams = params_at(x)
+        params = params_at(x)
         next_x = min(x + params.stride, goal_x)
         _cycle_with_backtracking(
             b, intervals, next_x, params, knee_rule, before_swing, mirrored=_cycle % 2 == 1
@@ -125,7 +131,7 @@ def _cycle_with_backtracking(
     next_x: float,
     params: WalkParams,
     knee_rule: bool,
-    before_swing: callable | None,  # type: ignore[valid-type]
+    before_swing: BeforeSwing | None,
     *,
     mirrored: bool = False,
 ) -> None:
@@ -163,7 +169,7 @@ def _step(
     next_x: float,
     params: WalkParams,
     knee_rule: bool,
-    before_swing: callable | None,  # type: ignore[valid-type]
+    before_swing: BeforeSwing | None,
 ) -> None:
     """One leg's step of a cycle: foothold, knee, body shift, swing."""
     current = float(b.stance.feet[leg, 0])
@@ -220,7 +226,7 @@ def _step_short(
     chosen: float,
     params: WalkParams,
     knee_rule: bool,
-    before_swing: callable | None,  # type: ignore[valid-type]
+    before_swing: BeforeSwing | None,
     err: GaitError,
 ) -> None:
     """Where the foothold chosen is out of the body's reach, a shorter step: to the far end of
@@ -245,7 +251,7 @@ def _step_to(
     target_x: float,
     params: WalkParams,
     knee_rule: bool,
-    before_swing: callable | None,  # type: ignore[valid-type]
+    before_swing: BeforeSwing | None,
     where: str,
 ) -> None:
     current = float(b.stance.feet[leg, 0])
