@@ -200,3 +200,19 @@ def test_a_foot_climbing_a_face_rises_back_from_it_when_the_curve_comes_near():
     # On the flat the curve is kept.
     flat = b.swing_piece(stance, 2, stance.feet[2] + [0.15, 0.0, 0.0], gait="walking")
     assert flat.curves[2].rise == 0.0 and b.rising_room(flat, 2)[0] == np.inf
+
+
+def test_a_leg_in_the_terrain_is_refused_naming_the_leg(builder):
+    from quadc.gaits.builder import LegTerrainError
+    from quadc.gaits.motion import FeetMove
+
+    stance = builder.stance
+    for leg, name in enumerate(("LF", "RF", "LH", "RH")):
+        into = stance.feet[leg] + np.array([0.0, 0.0, -0.05])  # the foot 5 cm into the ground
+        piece = FeetMove(stance, {leg: (into, 0.02, 0.02)}, gait="walking")
+        with pytest.raises(LegTerrainError, match=rf"x = 0\.000 m \(walking\): {name}'s thigh or"):
+            builder.validate(piece)
+        gaps = builder.leg_gaps(piece, range(4))
+        assert int(np.argmin(gaps)) == leg and gaps[leg] < 0.0
+        assert builder.leg_clearance(piece, range(4)) == gaps.min()
+        assert np.isinf(builder.leg_clearance(piece, []))

@@ -335,10 +335,13 @@ class GaitBuilder:
             piece.evaluate(self.robot, _VALIDATE)
         except (UnreachableError, JointLimitError) as err:
             raise GaitError(where, str(err)) from err
-        clearance = self.leg_clearance(piece, range(4))
-        if clearance < LEG_TERRAIN_CLEARANCE:
+        gaps = self.leg_gaps(piece, range(4))
+        leg = int(np.argmin(gaps))
+        if gaps[leg] < LEG_TERRAIN_CLEARANCE:
             raise LegTerrainError(
-                where, f"a thigh or shank comes within {clearance * 1000:.1f} mm of the terrain"
+                where,
+                f"{LEGS[leg]}'s thigh or shank comes within {gaps[leg] * 1000:.1f} mm of the "
+                "terrain",
             )
         clearance = self.body_terrain_clearance(piece)
         if clearance < BODY_TERRAIN_FLOOR:
@@ -363,7 +366,16 @@ class GaitBuilder:
     def leg_clearance(
         self, piece: Piece, legs: Iterable[int], sigma: np.ndarray = _CLEARANCE
     ) -> float:
-        """Smallest gap between the legs' thighs and shanks and the terrain along a piece [m].
+        """Smallest gap between the legs' thighs and shanks and the terrain along a piece [m]
+        (:meth:`leg_gaps`, the least of them; inf for no legs)."""
+        gaps = self.leg_gaps(piece, legs, sigma)
+        return float(gaps.min()) if gaps.size else math.inf
+
+    def leg_gaps(
+        self, piece: Piece, legs: Iterable[int], sigma: np.ndarray = _CLEARANCE
+    ) -> np.ndarray:
+        """Smallest gap between each leg's thigh and shank and the terrain along a piece (L,)
+        [m], in the order of ``legs``.
 
         Link axes are sampled from the hip to the knee and on to where the shank's cylinder
         ends above the foot, each point allowed its link's radius. The terrain is its top
@@ -375,7 +387,7 @@ class GaitBuilder:
         kin, _ = self._kinematics(piece, sigma)
         leg_list = list(legs)
         if not leg_list:
-            return np.inf
+            return np.zeros(0)
         names = [LEGS[leg] for leg in leg_list]
         hip = np.concatenate([kin.positions[f"{name}_THIGH"] for name in names])
         knee = np.concatenate([kin.positions[f"{name}_SHANK"] for name in names])
@@ -393,7 +405,7 @@ class GaitBuilder:
         loaded = piece.flags(sigma)[0][:, leg_list].T.ravel()
         foot_off_stones = ~self.terrain.kind_in(foot[:, 0], ("stones",))
         stones_count = np.repeat(loaded & foot_off_stones, s.shape[1])
-        worst = np.inf
+        worst = np.full(len(leg_list), np.inf)
         for samples, radius, strict_shank in (
             (thigh, THIGH_RADIUS, None),
             (shank, SHANK_RADIUS, stones_count),
@@ -418,7 +430,8 @@ class GaitBuilder:
                 )
                 under = np.where(floor, self.terrain.height(xs), under)
             under = under.reshape(du.size, -1).max(axis=0)
-            worst = min(worst, float((flat[:, 2] - radius - under).min()))
+            gap = (flat[:, 2] - radius - under).reshape(len(leg_list), -1)
+            worst = np.minimum(worst, gap.min(axis=1))
         # The edges' corners against the link's cylinder in the x–z plane: beside a steep
         # link, a wall's corner comes nearer than the samples straight below show.
         corners = self._corners
@@ -428,7 +441,7 @@ class GaitBuilder:
                 (knee, knee + shank_end * (foot - knee), SHANK_RADIUS),
             ):
                 gap = _segment_point_distance(a[:, [0, 2]], b[:, [0, 2]], corners) - radius
-                worst = min(worst, float(gap.min()))
+                worst = np.minimum(worst, gap.reshape(len(leg_list), -1).min(axis=1))
         return worst
 
     def _kinematics(self, piece: Piece, sigma: np.ndarray) -> tuple[Kinematics, np.ndarray]:
