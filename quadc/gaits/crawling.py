@@ -221,9 +221,10 @@ def crawl_to(b: GaitBuilder, goal_x: float, stride: float = CRAWL_STRIDE) -> Non
                 break
             except GaitError as err:
                 b.undo(mark)
-                first = first or err
-                if not _targets(b, intervals, x_new, 0.0, where)[1]:
-                    raise
+                if first is None:
+                    first = err
+                    if not _targets(b, intervals, x_new, 0.0, where)[1]:
+                        raise  # no front foot steps off a stones case: nothing to push
         else:
             assert first is not None
             raise first

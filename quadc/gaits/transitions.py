@@ -266,7 +266,7 @@ def flip_leg(b: GaitBuilder, leg: int, where: str) -> None:
     """Invert one leg's knee in place (the per-leg rule: bend to the downhill direction)."""
     b.shift_for(
         [leg],
-        lambda s: flip_pieces(b, s, leg, where),
+        functools.partial(_flip_pieces_of, b, leg, where),
         base_z=b.stance.base[2],
         pitch=b.stance.pitch,
         desired_x=float(b.stance.feet[:, 0].mean()),
