@@ -377,6 +377,13 @@ FOUND = {
     # leg clears the body (it passes physics, 0.052 m).
     "a_hind_thigh_folded_into_the_body_down_stairs": "{type: stairs, steps: 4, rise: -0.158, "
     "run: 0.276}",
+    # Down three steps of 0.21/0.29 m (the riser limit), the front feet at the far end of the
+    # second tread and the hind feet on the first, a front foot stepping to the floor where
+    # the body would carry it (2.03 m) stretched LF to -172.5 deg of hip flexion, and its
+    # tread had no shorter step left: the compiler refused the course. The shorter step now
+    # also tries the near end of the next tread (1.855 m). It passes physics, no contacts.
+    "a_front_foot_at_the_end_of_its_tread_down_steep_stairs": "{type: stairs, steps: 3, "
+    "rise: -0.21, run: 0.29}",
     "foot_grazing_a_riser_up_steep_stairs": "{type: gap, width: 0.065}\n"
     "  - {type: flat, length: 1.5}\n"
     "  - {type: stairs, steps: 4, rise: 0.183, run: 0.25}",

@@ -230,19 +230,24 @@ def _step_short(
     err: GaitError,
 ) -> None:
     """Where the foothold chosen is out of the body's reach, a shorter step: to the far end of
-    the safe stretch the foot stands on. Down steep stairs a front foot would otherwise step
-    two treads below the hind feet, still on the landing; the shorter step stays on its tread
-    until they follow. Raises ``err`` if there is no such step or it fails too."""
+    the safe stretch the foot stands on, or else to the near end of the next one. Down steep
+    stairs a front foot would otherwise step two treads below the hind feet, still on the
+    landing; the shorter step stays on its tread until they follow. And a front foot at the
+    far end of its tread, the hind feet two treads above, reaches the tread below only just
+    past its edge. Raises ``err`` if there is no such step or they fail too."""
     current = float(b.stance.feet[leg, 0])
-    ends = [x1 for x0, x1 in intervals if x0 - 1e-9 <= current <= x1 + 1e-9]
-    if not ends or not current + SHORT_STEP <= ends[0] <= chosen - SHORT_STEP:
-        raise err
-    mark = b.mark()
-    try:
-        _step_to(b, leg, ends[0], params, knee_rule, before_swing, err.where)
-    except GaitError:
-        b.undo(mark)
-        raise err from None
+    here = [x1 for x0, x1 in intervals if x0 - 1e-9 <= current <= x1 + 1e-9]
+    ahead = [x0 for x0, _ in intervals if x0 > current + 1e-9]
+    for target_x in here[:1] + ahead[:1]:
+        if not current + SHORT_STEP <= target_x <= chosen - SHORT_STEP:
+            continue
+        mark = b.mark()
+        try:
+            _step_to(b, leg, target_x, params, knee_rule, before_swing, err.where)
+            return
+        except GaitError:
+            b.undo(mark)
+    raise err from None
 
 
 def _step_to(
