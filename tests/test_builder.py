@@ -216,3 +216,41 @@ def test_a_leg_in_the_terrain_is_refused_naming_the_leg(builder):
         assert int(np.argmin(gaps)) == leg and gaps[leg] < 0.0
         assert builder.leg_clearance(piece, range(4)) == gaps.min()
         assert np.isinf(builder.leg_clearance(piece, []))
+
+
+def test_a_walking_step_keeps_its_landed_leg_clear_of_a_rim_with_the_robot_off_its_plan():
+    """Out of a low sand case, knees backward, the landed shank slants back over the wall: a
+    body 3.5 cm behind its plan (the replay's creep) would lay it on the wall, so a walking
+    step lands further out; a transition, which places its feet where it must, does not ask."""
+    from quadc.gaits.builder import (
+        _LANDED,
+        LANDED_LEG_CLEARANCE,
+        LANDING_CREEP,
+        LEG_TERRAIN_CLEARANCE,
+        LegTerrainError,
+    )
+
+    text = (
+        "schema_version: 1\nterrain:\n  - {type: flat, length: 0.1}\n"
+        "  - {type: sand, length: 0.2, height: 0.046, sink: 0.0}\n"
+        "  - {type: flat, length: 1.0}\n"
+    )
+    mission = parse_mission(text, "case.yaml")
+    terrain = Terrain.from_mission(mission)
+    robot = packaged_robot()
+    b = GaitBuilder(robot, terrain, initial_stance(robot, terrain, mission), 0.03)
+    assert list(b.stance.knees) == [-1, -1, -1, -1]
+    feet = b.stance.feet.copy()
+    feet[0] = b.foot_on_ground(0, 0.25)  # LF in the case, its far wall at x = 0.3
+    stance = b.stance.with_(feet=feet)
+    near, far = b.foot_on_ground(0, 0.375), b.foot_on_ground(0, 0.40)
+    b.landed_clearance = LEG_TERRAIN_CLEARANCE  # measure the landings without refusing them
+    landed = b.swing_piece(stance, 0, near, gait="walking")
+    assert b.leg_clearance(landed, [0], _LANDED) > LANDED_LEG_CLEARANCE  # as planned: clear
+    assert b.leg_clearance(landed, [0], _LANDED, -LANDING_CREEP) < LEG_TERRAIN_CLEARANCE
+    b.landed_clearance = LANDED_LEG_CLEARANCE
+    with pytest.raises(LegTerrainError, match=r"landed at x = 0\.375 m.*3\.5 cm behind its plan"):
+        b.swing_piece(stance, 0, near, gait="walking")
+    out = b.swing_piece(stance, 0, far, gait="walking")
+    assert b.leg_clearance(out, [0], _LANDED, -LANDING_CREEP) >= LEG_TERRAIN_CLEARANCE
+    b.swing_piece(stance, 0, near, gait="transition")

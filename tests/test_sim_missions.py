@@ -114,6 +114,14 @@ FOUND_IN_PHYSICS = {
         "{type: slope, length: 0.914, angle_deg: -3.67}",
         "{type: doorsill, height: 0.176, depth: 0.4}",
     ),
+    # Two 4.6 cm sand cases, backward_standing all the way (seed 15): 5 m into the course the
+    # body was 3.7 cm behind its plan, and out of the second case RF landed 3.4 cm short; its
+    # shank, planned 18 mm over the wall, lay on it for 2.3 s. A walking step's landed leg
+    # now keeps clear with the robot 3.5 cm off its plan either way.
+    "two_low_sand_cases_knees_backward": _course(
+        "{type: sand, length: 1.358, height: 0.046, sink: 0.001}",
+        "{type: sand, length: 1.358, height: 0.046, sink: 0.001}",
+    ),
 }
 
 

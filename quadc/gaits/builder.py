@@ -116,6 +116,12 @@ LEG_TERRAIN_CLEARANCE = 0.005
 #: knee bent backward then lays its shank on a rim it stepped over (out of a 6.6 cm sand
 #: case, planned 9 mm clear, it touched the wall in MuJoCo for 1.7 s).
 LANDED_LEG_CLEARANCE = 0.015
+#: ... and how far the robot may be off its plan along x, either way, with a walking step's
+#: landed leg still LEG_TERRAIN_CLEARANCE off the terrain [m]: the open-loop replay creeps
+#: (backward_standing about -0.5 cm per metre, forward_standing +1.5). 5 m into a course, out
+#: of a 4.6 cm sand case, a foot landed 3.4 cm short and its knee-backward shank, planned 18
+#: mm clear, lay on the wall for 2.3 s. Calibrated in MuJoCo: 3 cm leaves a 0.26 s touch.
+LANDING_CREEP = 0.035
 #: Least gap the planner leaves between a thigh or shank and the body or a wheel [m]; the
 #: checker fails any overlap.
 SELF_CLEARANCE = 0.001
@@ -364,18 +370,19 @@ class GaitBuilder:
         return _region_distances(points, self.terrain.top_profile) - self.robot.foot_radius
 
     def leg_clearance(
-        self, piece: Piece, legs: Iterable[int], sigma: np.ndarray = _CLEARANCE
+        self, piece: Piece, legs: Iterable[int], sigma: np.ndarray = _CLEARANCE, shift: float = 0.0
     ) -> float:
         """Smallest gap between the legs' thighs and shanks and the terrain along a piece [m]
         (:meth:`leg_gaps`, the least of them; inf for no legs)."""
-        gaps = self.leg_gaps(piece, legs, sigma)
+        gaps = self.leg_gaps(piece, legs, sigma, shift)
         return float(gaps.min()) if gaps.size else math.inf
 
     def leg_gaps(
-        self, piece: Piece, legs: Iterable[int], sigma: np.ndarray = _CLEARANCE
+        self, piece: Piece, legs: Iterable[int], sigma: np.ndarray = _CLEARANCE, shift: float = 0.0
     ) -> np.ndarray:
         """Smallest gap between each leg's thigh and shank and the terrain along a piece (L,)
-        [m], in the order of ``legs``.
+        [m], in the order of ``legs``; ``shift`` [m] moves the robot along x first (a body off
+        its plan).
 
         Link axes are sampled from the hip to the knee and on to where the shank's cylinder
         ends above the foot, each point allowed its link's radius. The terrain is its top
@@ -392,6 +399,8 @@ class GaitBuilder:
         hip = np.concatenate([kin.positions[f"{name}_THIGH"] for name in names])
         knee = np.concatenate([kin.positions[f"{name}_SHANK"] for name in names])
         foot = np.concatenate([kin.positions[f"{name}_FOOT"] for name in names])
+        if shift:
+            hip, knee, foot = (p + np.array([shift, 0.0, 0.0]) for p in (hip, knee, foot))
         s = np.linspace(0.0, 1.0, 7)[None, :, None]
         shank_end = 1.0 - self.robot.foot_radius / self.robot.legs["LF"].shank
         thigh = hip[:, None] + s * (knee - hip)[:, None]
@@ -936,15 +945,23 @@ class GaitBuilder:
         )
 
     def _landed_clear(self, piece: FeetMove, leg: int, where: str) -> FeetMove:
-        """The swing, if its leg, landed, keeps ``landed_clearance`` from the terrain; else a
-        LegTerrainError, so that the walking gait tries the nudged footholds."""
-        if self.landed_clearance > LEG_TERRAIN_CLEARANCE:
-            gap = self.leg_clearance(piece, [leg], _LANDED)
-            if gap < self.landed_clearance:
+        """The swing, if its leg, landed, keeps ``landed_clearance`` from the terrain, and a
+        walking step's LEG_TERRAIN_CLEARANCE with the robot off its plan by LANDING_CREEP
+        either way; else a LegTerrainError, so that the walking gait tries the nudged
+        footholds. Transitions and the crawl place their feet where they must."""
+        if self.landed_clearance <= LEG_TERRAIN_CLEARANCE:
+            return piece
+        shifts = [0.0]
+        if piece.gait in ("walking", "climbing"):
+            shifts += [-LANDING_CREEP, LANDING_CREEP]
+        for shift in shifts:
+            gap = self.leg_clearance(piece, [leg], _LANDED, shift)
+            if gap < (LEG_TERRAIN_CLEARANCE if shift else self.landed_clearance):
+                off = f" {abs(shift) * 100:.1f} cm {'behind' if shift < 0 else 'ahead of'} its plan"
                 raise LegTerrainError(
                     where,
                     f"{LEGS[leg]}'s leg, landed at x = {piece.end.feet[leg, 0]:.3f} m, would "
-                    f"stand {gap * 1000:.1f} mm from the terrain",
+                    f"stand {gap * 1000:.1f} mm from the terrain{off if shift else ''}",
                 )
         return piece
 
@@ -1029,6 +1046,7 @@ class GaitBuilder:
 __all__ = [
     "FREE_FOOT_CLEARANCE",
     "LANDED_LEG_CLEARANCE",
+    "LANDING_CREEP",
     "LEG_TERRAIN_CLEARANCE",
     "PLAN_MARGIN_EXTRA",
     "SWING_CLEARANCE",
