@@ -225,8 +225,8 @@ def test_a_walking_step_keeps_its_landed_leg_clear_of_a_rim_with_the_robot_off_i
     from quadc.gaits.builder import (
         _LANDED,
         LANDED_LEG_CLEARANCE,
-        LANDING_CREEP,
         LEG_TERRAIN_CLEARANCE,
+        REPLAY_CREEP,
         LegTerrainError,
     )
 
@@ -247,10 +247,10 @@ def test_a_walking_step_keeps_its_landed_leg_clear_of_a_rim_with_the_robot_off_i
     b.landed_clearance = LEG_TERRAIN_CLEARANCE  # measure the landings without refusing them
     landed = b.swing_piece(stance, 0, near, gait="walking")
     assert b.leg_clearance(landed, [0], _LANDED) > LANDED_LEG_CLEARANCE  # as planned: clear
-    assert b.leg_clearance(landed, [0], _LANDED, -LANDING_CREEP) < LEG_TERRAIN_CLEARANCE
+    assert b.leg_clearance(landed, [0], _LANDED, -REPLAY_CREEP) < LEG_TERRAIN_CLEARANCE
     b.landed_clearance = LANDED_LEG_CLEARANCE
     with pytest.raises(LegTerrainError, match=r"landed at x = 0\.375 m.*3\.5 cm behind its plan"):
         b.swing_piece(stance, 0, near, gait="walking")
     out = b.swing_piece(stance, 0, far, gait="walking")
-    assert b.leg_clearance(out, [0], _LANDED, -LANDING_CREEP) >= LEG_TERRAIN_CLEARANCE
+    assert b.leg_clearance(out, [0], _LANDED, -REPLAY_CREEP) >= LEG_TERRAIN_CLEARANCE
     b.swing_piece(stance, 0, near, gait="transition")

@@ -122,6 +122,14 @@ FOUND_IN_PHYSICS = {
         "{type: sand, length: 1.358, height: 0.046, sink: 0.001}",
         "{type: sand, length: 1.358, height: 0.046, sink: 0.001}",
     ),
+    # A gentle slope down, then a high doorsill (seed 16): after 3 m in forward_standing the
+    # body was 5 cm ahead of its plan when the front knees flipped backward before the sill.
+    # RF's low sweep, planned 1.6 cm from the sill's corner, met its face and the robot fell
+    # at t = 173 s. A flip now sweeps clear with the robot 3.5 cm off its plan either way.
+    "a_knee_flip_before_a_doorsill_after_a_slope_down": _course(
+        "{type: slope, length: 0.97, angle_deg: -5.26}",
+        "{type: doorsill, height: 0.172, depth: 0.228}",
+    ),
 }
 
 

@@ -116,12 +116,14 @@ LEG_TERRAIN_CLEARANCE = 0.005
 #: knee bent backward then lays its shank on a rim it stepped over (out of a 6.6 cm sand
 #: case, planned 9 mm clear, it touched the wall in MuJoCo for 1.7 s).
 LANDED_LEG_CLEARANCE = 0.015
-#: ... and how far the robot may be off its plan along x, either way, with a walking step's
-#: landed leg still LEG_TERRAIN_CLEARANCE off the terrain [m]: the open-loop replay creeps
-#: (backward_standing about -0.5 cm per metre, forward_standing +1.5). 5 m into a course, out
-#: of a 4.6 cm sand case, a foot landed 3.4 cm short and its knee-backward shank, planned 18
-#: mm clear, lay on the wall for 2.3 s. Calibrated in MuJoCo: 3 cm leaves a 0.26 s touch.
-LANDING_CREEP = 0.035
+#: How far the robot may be off its plan along x, either way, with a walking step's landed
+#: leg still LEG_TERRAIN_CLEARANCE off the terrain and a flipping knee's foot
+#: FREE_FOOT_CLEARANCE, where another foothold or sweep allows it [m]: the open-loop replay
+#: creeps (backward_standing about -0.5 cm per metre, forward_standing +1.5). 5 m into a
+#: course, out of a 4.6 cm sand case, a foot landed 3.4 cm short and its knee-backward shank,
+#: planned 18 mm clear, lay on the wall for 2.3 s. Calibrated in MuJoCo: 3 cm leaves a 0.26 s
+#: touch; 4 cm moves sand_stones' sand exit, and that table then fails on its own stones.
+REPLAY_CREEP = 0.035
 #: Least gap the planner leaves between a thigh or shank and the body or a wheel [m]; the
 #: checker fails any overlap.
 SELF_CLEARANCE = 0.001
@@ -355,13 +357,14 @@ class GaitBuilder:
                 where, f"the body comes within {clearance * 1000:.1f} mm of the terrain"
             )
 
-    def foot_clearance(self, piece: Piece, legs: Iterable[int]) -> float:
+    def foot_clearance(self, piece: Piece, legs: Iterable[int], shift: float = 0.0) -> float:
         """Smallest gap between the legs' foot spheres and the terrain's top along a piece [m],
         exactly in the x–z profile, on a grid fine enough (:data:`_FOOT_GRID`) that a foot
         swept past an edge's corner between two points comes no nearer than a millimetre
-        less."""
+        less; ``shift`` [m] moves the robot along x first (a body off its plan)."""
         kin, _ = self._kinematics(piece, _FOOT_GRID)
-        return float(self.foot_gaps(kin.feet()[:, list(legs)].reshape(-1, 3)).min())
+        centres = kin.feet()[:, list(legs)].reshape(-1, 3) + np.array([shift, 0.0, 0.0])
+        return float(self.foot_gaps(centres).min())
 
     def foot_gaps(self, centres: np.ndarray) -> np.ndarray:
         """Gaps (M,) between foot spheres at ``centres`` (M, 3) and the terrain's top, exactly
@@ -946,14 +949,14 @@ class GaitBuilder:
 
     def _landed_clear(self, piece: FeetMove, leg: int, where: str) -> FeetMove:
         """The swing, if its leg, landed, keeps ``landed_clearance`` from the terrain, and a
-        walking step's LEG_TERRAIN_CLEARANCE with the robot off its plan by LANDING_CREEP
+        walking step's LEG_TERRAIN_CLEARANCE with the robot off its plan by REPLAY_CREEP
         either way; else a LegTerrainError, so that the walking gait tries the nudged
         footholds. Transitions and the crawl place their feet where they must."""
         if self.landed_clearance <= LEG_TERRAIN_CLEARANCE:
             return piece
         shifts = [0.0]
         if piece.gait in ("walking", "climbing"):
-            shifts += [-LANDING_CREEP, LANDING_CREEP]
+            shifts += [-REPLAY_CREEP, REPLAY_CREEP]
         for shift in shifts:
             gap = self.leg_clearance(piece, [leg], _LANDED, shift)
             if gap < (LEG_TERRAIN_CLEARANCE if shift else self.landed_clearance):
@@ -1046,9 +1049,9 @@ class GaitBuilder:
 __all__ = [
     "FREE_FOOT_CLEARANCE",
     "LANDED_LEG_CLEARANCE",
-    "LANDING_CREEP",
     "LEG_TERRAIN_CLEARANCE",
     "PLAN_MARGIN_EXTRA",
+    "REPLAY_CREEP",
     "SWING_CLEARANCE",
     "Balance",
     "GaitBuilder",

@@ -31,7 +31,7 @@ from quadc.configurations import (
     stance_height,
 )
 from quadc.exceptions import JointLimitError, UnreachableError
-from quadc.gaits.builder import FREE_FOOT_CLEARANCE, GaitBuilder, GaitError
+from quadc.gaits.builder import FREE_FOOT_CLEARANCE, REPLAY_CREEP, GaitBuilder, GaitError
 from quadc.gaits.climbing import EDGE_MARGIN
 from quadc.gaits.motion import FeetMove, JointMove, Piece, Stance
 from quadc.ik import Knee, check_leg_limits, knee_flip, leg_ik
@@ -103,28 +103,41 @@ def flip_pieces(b: GaitBuilder, stance: Stance, leg: int, where: str) -> list[Pi
 
     The foot lifts, the leg swings out to a flip direction whose straight leg is clear of the
     terrain, the knee inverts by Eq. (1), and the foot returns. Low lifts and flat flip angles
-    are tried first; each candidate's whole sweep is held against the terrain.
+    are tried first; each candidate's whole sweep is held against the terrain, first with the
+    robot :data:`~quadc.gaits.builder.REPLAY_CREEP` off its plan either way too (after a long
+    forward_standing stretch, RF's low sweep met a doorsill's face 5 cm nearer than planned
+    and the robot fell), then as planned.
     """
     geo = b.robot.legs[LEGS[leg]]
     height = float(stance.base[2] - stance.feet[leg, 2])
-    for fraction in FLIP_LIFTS:
-        for deg in FLIP_ANGLES_DEG:
-            angle = -geo.end * math.radians(deg)  # front legs forward, hind legs backward
-            try:
-                pieces = _flip_candidate(b, stance, leg, angle, fraction * height, where)
-            except (UnreachableError, JointLimitError, GaitError):
-                continue
-            if pieces is not None:
-                return pieces
+    for creeps in ((-REPLAY_CREEP, REPLAY_CREEP), ()):
+        for fraction in FLIP_LIFTS:
+            for deg in FLIP_ANGLES_DEG:
+                angle = -geo.end * math.radians(deg)  # front legs forward, hind legs backward
+                try:
+                    pieces = _flip_candidate(
+                        b, stance, leg, angle, fraction * height, where, creeps
+                    )
+                except (UnreachableError, JointLimitError, GaitError):
+                    continue
+                if pieces is not None:
+                    return pieces
     raise GaitError(
         where, f"{LEGS[leg]} has no room to flip its knee: every sweep of the leg meets the terrain"
     )
 
 
 def _flip_candidate(
-    b: GaitBuilder, stance: Stance, leg: int, angle: float, lift: float, where: str
+    b: GaitBuilder,
+    stance: Stance,
+    leg: int,
+    angle: float,
+    lift: float,
+    where: str,
+    creeps: tuple[float, ...] = (),
 ) -> list[Piece] | None:
-    """The flip's pieces for one direction and lift, or None if they are not clear."""
+    """The flip's pieces for one direction and lift, or None if they are not clear (also with
+    the robot moved along x by each of ``creeps`` [m])."""
     geo = b.robot.legs[LEGS[leg]]
     old = int(stance.knees[leg])
     start_q = _flip_joints(b, stance, leg, angle, old)
@@ -190,6 +203,7 @@ def _flip_candidate(
         if (
             b.leg_clearance(move, [leg]) < LEG_CLEARANCE
             or b.foot_clearance(move, [leg]) < FREE_FOOT_CLEARANCE
+            or any(b.foot_clearance(move, [leg], c) < FREE_FOOT_CLEARANCE for c in creeps)
         ):
             return None
         pieces.append(move)
