@@ -960,11 +960,15 @@ class GaitBuilder:
         for shift in shifts:
             gap = self.leg_clearance(piece, [leg], _LANDED, shift)
             if gap < (LEG_TERRAIN_CLEARANCE if shift else self.landed_clearance):
-                off = f" {abs(shift) * 100:.1f} cm {'behind' if shift < 0 else 'ahead of'} its plan"
+                off = (
+                    f" {abs(shift) * 100:.1f} cm {'behind' if shift < 0 else 'ahead of'} its plan"
+                    if shift
+                    else ""
+                )
                 raise LegTerrainError(
                     where,
                     f"{LEGS[leg]}'s leg, landed at x = {piece.end.feet[leg, 0]:.3f} m, would "
-                    f"stand {gap * 1000:.1f} mm from the terrain{off if shift else ''}",
+                    f"stand {gap * 1000:.1f} mm from the terrain{off}",
                 )
         return piece
 

@@ -110,18 +110,26 @@ def flip_pieces(b: GaitBuilder, stance: Stance, leg: int, where: str) -> list[Pi
     """
     geo = b.robot.legs[LEGS[leg]]
     height = float(stance.base[2] - stance.feet[leg, 2])
-    for creeps in ((-REPLAY_CREEP, REPLAY_CREEP), ()):
-        for fraction in FLIP_LIFTS:
-            for deg in FLIP_ANGLES_DEG:
-                angle = -geo.end * math.radians(deg)  # front legs forward, hind legs backward
-                try:
-                    pieces = _flip_candidate(
-                        b, stance, leg, angle, fraction * height, where, creeps
-                    )
-                except (UnreachableError, JointLimitError, GaitError):
-                    continue
-                if pieces is not None:
-                    return pieces
+    plain: list[Piece] | None = None  # the first sweep clear as planned only
+    for fraction in FLIP_LIFTS:
+        for deg in FLIP_ANGLES_DEG:
+            angle = -geo.end * math.radians(deg)  # front legs forward, hind legs backward
+            try:
+                pieces = _flip_candidate(b, stance, leg, angle, fraction * height, where)
+            except (UnreachableError, JointLimitError, GaitError):
+                continue
+            if pieces is None:
+                continue
+            sweeps = [p for p in pieces if isinstance(p, JointMove)]
+            if all(
+                b.foot_clearance(p, [leg], c) >= FREE_FOOT_CLEARANCE
+                for c in (-REPLAY_CREEP, REPLAY_CREEP)
+                for p in sweeps
+            ):
+                return pieces
+            plain = plain or pieces
+    if plain is not None:
+        return plain
     raise GaitError(
         where, f"{LEGS[leg]} has no room to flip its knee: every sweep of the leg meets the terrain"
     )
@@ -134,10 +142,8 @@ def _flip_candidate(
     angle: float,
     lift: float,
     where: str,
-    creeps: tuple[float, ...] = (),
 ) -> list[Piece] | None:
-    """The flip's pieces for one direction and lift, or None if they are not clear (also with
-    the robot moved along x by each of ``creeps`` [m])."""
+    """The flip's pieces for one direction and lift, or None if they are not clear."""
     geo = b.robot.legs[LEGS[leg]]
     old = int(stance.knees[leg])
     start_q = _flip_joints(b, stance, leg, angle, old)
@@ -203,7 +209,6 @@ def _flip_candidate(
         if (
             b.leg_clearance(move, [leg]) < LEG_CLEARANCE
             or b.foot_clearance(move, [leg]) < FREE_FOOT_CLEARANCE
-            or any(b.foot_clearance(move, [leg], c) < FREE_FOOT_CLEARANCE for c in creeps)
         ):
             return None
         pieces.append(move)
