@@ -26,7 +26,12 @@ terrain:
 
 @pytest.fixture(scope="module")
 def builder() -> GaitBuilder:
-    mission = parse_mission(COURSE, "sill.yaml")
+    return _builder_on(COURSE)
+
+
+def _builder_on(text: str) -> GaitBuilder:
+    """A gait builder at the start of the course ``text``, the robot standing."""
+    mission = parse_mission(text, "course.yaml")
     terrain = Terrain.from_mission(mission)
     robot = packaged_robot()
     return GaitBuilder(robot, terrain, initial_stance(robot, terrain, mission), 0.03)
@@ -162,10 +167,7 @@ def test_a_foot_climbing_a_face_rises_back_from_it_when_the_curve_comes_near():
     )
     from quadc.gaits.motion import FeetMove
 
-    mission = parse_mission(COURSE.replace("height: 0.2", "height: 0.12"), "sill.yaml")
-    terrain = Terrain.from_mission(mission)
-    robot = packaged_robot()
-    b = GaitBuilder(robot, terrain, initial_stance(robot, terrain, mission), 0.03)
+    b = _builder_on(COURSE.replace("height: 0.2", "height: 0.12"))
     r = b.robot.foot_radius
     start_gap = 0.035  # between the standing foot sphere and the sill's face at x = 0.37
     feet = b.stance.feet.copy()
@@ -202,6 +204,58 @@ def test_a_foot_climbing_a_face_rises_back_from_it_when_the_curve_comes_near():
     assert flat.curves[2].rise == 0.0 and b.rising_room(flat, 2)[0] == np.inf
 
 
+def test_a_walking_foot_stepping_down_behind_a_face_comes_down_straight_when_creep_asks():
+    """Off a doorsill onto the floor 7.5 cm past its far face, the plain curve comes down past
+    the sill's corner clear as planned, but not with the robot 3.5 cm behind its plan (the
+    replay's creep, seen 3-5 cm after a stones case): a walking swing then comes down straight
+    over its landing from above the sill; a transition keeps the curve."""
+    from quadc.gaits.builder import (
+        _FOOT_GRID,
+        FREE_FOOT_CLEARANCE,
+        REPLAY_CREEP,
+        RISE_OVER_TOP,
+        RISING_FACE_GAP,
+    )
+    from quadc.gaits.motion import FeetMove
+
+    text = (
+        "schema_version: 1\nterrain:\n  - {type: flat, length: 0.05}\n"
+        "  - {type: doorsill, height: 0.15, depth: 0.25}\n"
+        "  - {type: flat, length: 1.0}\n"
+    )
+    b = _builder_on(text)
+    r = b.robot.foot_radius
+    feet = b.stance.feet.copy()
+    feet[0] = b.foot_on_ground(0, 0.22)  # LF on the sill, whose far face is at x = 0.3
+    stance = b.stance.with_(feet=feet, base=b.stance.base + [0.08, 0.0, 0.0])
+    target = b.foot_on_ground(0, 0.375)
+
+    def least_gap(piece: FeetMove, shift: float) -> float:
+        """The foot's least gap to the terrain from first clear to last (creep_clear's)."""
+        gap = b.foot_gaps(piece.foot_paths(_FOOT_GRID)[:, 0] + [shift, 0.0, 0.0])
+        clear = np.flatnonzero(gap > FREE_FOOT_CLEARANCE)
+        return float(gap[clear[0] : clear[-1] + 1].min())
+
+    piece = b.swing_piece(stance, 0, target, gait="walking")
+    curve = FeetMove(stance, {0: (target, *piece.shapes[0])}, gait="walking")
+    assert least_gap(curve, 0.0) > FREE_FOOT_CLEARANCE  # clear as planned...
+    assert least_gap(curve, -REPLAY_CREEP) < FREE_FOOT_CLEARANCE  # ...not 3.5 cm behind it
+    assert not b.creep_clear(curve, 0)
+    room, fall = b.falling_room(curve, 0)
+    assert room < RISING_FACE_GAP and fall == pytest.approx(0.15 + RISE_OVER_TOP + r - target[2])
+    dropped = piece.curves[0]
+    assert dropped.drop == pytest.approx(fall) and dropped.rise == 0.0
+    assert b.creep_clear(piece, 0) and b.falling_room(piece, 0)[0] > room
+    path = piece.foot_paths(np.linspace(0.0, 1.0, 2001))[:, 0]
+    down = path[path[:, 0] > target[0] - 1e-9]  # where it is over its landing: straight down
+    assert down[0, 2] == pytest.approx(target[2] + fall, abs=1e-3)
+    assert np.allclose(down[:, 1], target[1]) and np.all(np.diff(down[:, 2]) < 0.0)
+    # A transition places its feet where it must: the plain curve.
+    moved = b.swing_piece(stance, 0, target, gait="transition")
+    assert moved.curves[0].drop == 0.0
+    assert np.array_equal(moved.foot_paths(_FOOT_GRID), curve.foot_paths(_FOOT_GRID))
+
+
 def test_a_leg_in_the_terrain_is_refused_naming_the_leg(builder):
     from quadc.gaits.builder import LegTerrainError
     from quadc.gaits.motion import FeetMove
@@ -235,10 +289,7 @@ def test_a_walking_step_keeps_its_landed_leg_clear_of_a_rim_with_the_robot_off_i
         "  - {type: sand, length: 0.2, height: 0.046, sink: 0.0}\n"
         "  - {type: flat, length: 1.0}\n"
     )
-    mission = parse_mission(text, "case.yaml")
-    terrain = Terrain.from_mission(mission)
-    robot = packaged_robot()
-    b = GaitBuilder(robot, terrain, initial_stance(robot, terrain, mission), 0.03)
+    b = _builder_on(text)
     assert list(b.stance.knees) == [-1, -1, -1, -1]
     feet = b.stance.feet.copy()
     feet[0] = b.foot_on_ground(0, 0.25)  # LF in the case, its far wall at x = 0.3

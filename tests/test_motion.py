@@ -116,3 +116,25 @@ def test_a_swing_that_rises_back_first_is_c1_leaves_at_45_degrees_and_ends_where
     assert np.abs(np.diff(speed)).max() < 1e-2 * speed.max()
     direction = np.diff(path, axis=0) / (speed[:, None] / (s.size - 1))
     assert np.abs(np.diff(direction, axis=0)).max() < 1e-2
+
+
+def test_a_swing_that_drops_straight_last_is_c1_and_comes_down_over_its_landing():
+    from quadc.gaits.motion import swing_curve
+
+    start, end = np.array([0.3, -0.2, 0.23]), np.array([0.55, -0.2, 0.03])
+    for rise in (0.0, 0.05):  # alone, and after a rise
+        dropped = swing_curve(start, end, 0.3, 0.3, 0.0, rise, 0.0, 0.21)
+        assert dropped.drop == 0.21
+        assert np.allclose(dropped.points[3], end + [0.0, 0.0, 0.21])  # the curve ends above
+        assert np.isclose(dropped.points[2][2], end[2] + 0.3)  # its control point: 0.3 above end
+        s = np.linspace(0.0, 1.0, 20001)
+        path = dropped.at(s)
+        assert np.allclose(path[[0, -1]], [start, end], atol=1e-12)
+        top = np.flatnonzero(path[:, 2] >= end[2] + 0.21 - 1e-9)[-1]  # the top of the drop
+        down = path[top:]
+        assert len(down) > 100 and np.allclose(down[:, :2], end[:2], atol=1e-12)
+        assert np.all(np.diff(down[:, 2]) < 0.0)  # straight down all the way
+        speed = np.linalg.norm(np.diff(path, axis=0), axis=1) * (s.size - 1)
+        assert np.abs(np.diff(speed)).max() < 1e-2 * speed.max()
+        direction = np.diff(path, axis=0) / (speed[:, None] / (s.size - 1))
+        assert np.abs(np.diff(direction, axis=0)).max() < 1e-2

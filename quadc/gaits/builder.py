@@ -899,17 +899,22 @@ class GaitBuilder:
         or straight up, when that clears too (:meth:`rising_room`, :meth:`_face_room`). A
         swing that would bring the leg's thigh or shank within SELF_CLEARANCE of the body (a
         foot lifted high beside a body shifted and pitched over steep stairs) bows its path
-        sideways by the first of SWING_BOWS that keeps it clear, or fails (GaitError).
+        sideways by the first of SWING_BOWS that keeps it clear, or fails (GaitError). A
+        walking or climbing swing whose foot would not clear the terrain with the robot
+        REPLAY_CREEP off its plan (:meth:`creep_clear`) comes down straight over its landing
+        past the face it steps down from (:meth:`falling_room`), or rises higher, where that
+        clears; else the first swing that fits is kept.
         """
         start = stance.feet[leg]
         top_start = max(float(start[2]), float(target[2]))
         lift = clearance + 0.02 + max(0.0, top_start - float(start[2]))
         land = clearance + 0.02 + max(0.0, top_start - float(target[2]))
 
+        drop = 0.0
+
         def swings(bow: float = 0.0) -> list[FeetMove]:
-            plain = FeetMove(
-                stance, {leg: (target, lift, land, bow)}, gait=gait, configuration=configuration
-            )
+            shape = (target, lift, land, bow, 0.0, 0.0, drop) if drop else (target, lift, land, bow)
+            plain = FeetMove(stance, {leg: shape}, gait=gait, configuration=configuration)
             return self._face_room(plain, leg) + [plain]
 
         def fits(piece: FeetMove) -> bool:
@@ -923,29 +928,70 @@ class GaitBuilder:
             except (UnreachableError, JointLimitError):
                 return False
 
-        for _ in range(16):
+        def choose() -> FeetMove | None:
+            """The first swing of this height that fits, or None where none clears the
+            terrain (a higher one may); GaitError where the leg would meet the body."""
             *straight, plain = swings()
             for piece in straight:
                 if fits(piece):
-                    return self._landed_clear(piece, leg, where)
-            if self.clears_terrain(plain, [leg], clearance):
-                if self.body_clearance(plain, [leg]) >= SELF_CLEARANCE:
-                    return self._landed_clear(plain, leg, where)
-                problem = (
-                    f"{LEGS[leg]}'s thigh or shank would meet the body on its swing to "
-                    f"x = {target[0]:.3f} m"
-                )
-                for bow in SWING_BOWS:
-                    for bowed in swings(bow):
-                        if fits(bowed):
-                            return self._landed_clear(bowed, leg, where)
-                # A higher swing only raises the thigh further towards the body.
-                raise GaitError(where, problem)
+                    return piece
+            if not self.clears_terrain(plain, [leg], clearance):
+                return None
+            if self.body_clearance(plain, [leg]) >= SELF_CLEARANCE:
+                return plain
+            for bow in SWING_BOWS:
+                for bowed in swings(bow):
+                    if fits(bowed):
+                        return bowed
+            # A higher swing only raises the thigh further towards the body.
+            raise GaitError(
+                where,
+                f"{LEGS[leg]}'s thigh or shank would meet the body on its swing to "
+                f"x = {target[0]:.3f} m",
+            )
+
+        # The first swing that fits is kept while others are tried for one whose foot also
+        # clears the terrain with the robot off its plan (:meth:`creep_clear`): one that comes
+        # down straight past the face it steps down from, where its curve comes nearer than
+        # RISING_FACE_GAP to it (:meth:`falling_room`), then higher ones.
+        fallback: FeetMove | None = None
+        for _ in range(16):
+            try:
+                chosen = choose()
+            except (UnreachableError, JointLimitError, GaitError):
+                if fallback is None:
+                    raise
+                break
+            if chosen is not None:
+                if self.creep_clear(chosen, leg):
+                    return self._landed_clear(chosen, leg, where)
+                fallback = fallback or chosen
+                if not drop:
+                    room, fall = self.falling_room(chosen, leg)
+                    if room < RISING_FACE_GAP and fall > 0.0:
+                        drop = fall
+                        continue
             lift += 0.03
             land += 0.03
+        if fallback is not None:
+            return self._landed_clear(fallback, leg, where)
         raise LegTerrainError(
             where, f"{LEGS[leg]} cannot swing clear of the terrain to x = {target[0]:.3f} m"
         )
+
+    def creep_clear(self, piece: FeetMove, leg: int) -> bool:
+        """Whether a walking or climbing swing's foot, once clear of the terrain and until it
+        comes down to land, keeps FREE_FOOT_CLEARANCE from it with the robot REPLAY_CREEP off
+        its plan either way (other gaits place their feet where they must: True)."""
+        if piece.gait not in ("walking", "climbing"):
+            return True
+        path = piece.foot_paths(_FOOT_GRID)[:, leg]
+        for shift in (-REPLAY_CREEP, REPLAY_CREEP):
+            gap = self.foot_gaps(path + np.array([shift, 0.0, 0.0]))
+            clear = np.flatnonzero(gap > FREE_FOOT_CLEARANCE)
+            if clear.size and float(gap[clear[0] : clear[-1] + 1].min()) < FREE_FOOT_CLEARANCE:
+                return False
+        return True
 
     def _landed_clear(self, piece: FeetMove, leg: int, where: str) -> FeetMove:
         """The swing, if its leg, landed, keeps ``landed_clearance`` from the terrain, and a
@@ -986,11 +1032,12 @@ class GaitBuilder:
             return []
         lift, land, bow = piece.shapes[leg]
         target = piece.end.feet[leg]
+        drop = piece.curves[leg].drop
 
         def rising(back: float) -> FeetMove:
             return FeetMove(
                 piece.start,
-                {leg: (target, lift, land, bow, rise, back)},
+                {leg: (target, lift, land, bow, rise, back, drop)},
                 gait=piece.gait,
                 configuration=piece.configuration,
             )
@@ -1008,19 +1055,30 @@ class GaitBuilder:
         it is over it (the gap to the face and its corner [m]), and the straight rise that
         takes the sphere's underside RISE_OVER_TOP over the highest top before it lands [m];
         (inf, 0) for a swing that climbs no face."""
-        path = piece.foot_paths(_FOOT_GRID)[:, leg]
+        return self._face_gap(piece.foot_paths(_FOOT_GRID)[:, leg], 1.0)
+
+    def falling_room(self, piece: FeetMove, leg: int) -> tuple[float, float]:
+        """:meth:`rising_room` backwards: how near a swinging foot comes to the face of the
+        higher terrain it steps down from, once past it, and the straight drop from
+        RISE_OVER_TOP over the highest top it passed to its landing [m]; (inf, 0) for a swing
+        that descends past no face."""
+        return self._face_gap(piece.foot_paths(_FOOT_GRID)[::-1, leg], -1.0)
+
+    def _face_gap(self, path: np.ndarray, sign: float) -> tuple[float, float]:
+        """:meth:`rising_room` of a foot path (M, 3), with x mirrored for ``sign`` = -1 (a path
+        from its landing back to its lift-off then leaves the face it came down past)."""
         r = self.robot.foot_radius
-        x0, x1 = float(path[0, 0]), float(path[-1, 0])
-        xs = np.arange(x0, x1, 0.001)
-        top = self.terrain.top(xs)
+        px = sign * path[:, 0]
+        xs = np.arange(float(px[0]), float(px[-1]), 0.001)
+        top = self.terrain.top(sign * xs)
         floor = float(path[0, 2]) - r
         higher = np.flatnonzero(top > floor + 0.01)  # NaN over a gap: not higher
         if higher.size == 0:
             return math.inf, 0.0
         face, face_top = float(xs[higher[0]]), float(top[higher[0]])
-        before = path[path[:, 0] < face]  # the face's corner quadrant x >= face, z <= top
-        dx, dz = face - before[:, 0], np.maximum(before[:, 2] - face_top, 0.0)
-        room = float(np.hypot(dx, dz).min()) - r if before.size else math.inf
+        before = px < face  # the face's corner quadrant x >= face, z <= top
+        dx, dz = face - px[before], np.maximum(path[before, 2] - face_top, 0.0)
+        room = float(np.hypot(dx, dz).min()) - r if before.any() else math.inf
         rise = float(np.nanmax(top)) + RISE_OVER_TOP + r - float(path[0, 2])
         return room, rise
 

@@ -411,37 +411,52 @@ def bezier(points: tuple[np.ndarray, ...], s: np.ndarray) -> np.ndarray:
 class SwingCurve:
     """A foot's swing path at s ∈ [0, 1]: up by ``rise`` [m] (straight, or moving away from
     where it goes by ``retreat``), then the cubic Bézier of ``points`` (whose first point is
-    the top of that rise).
+    the top of that rise), then straight down by ``drop`` [m] (the Bézier's last point is
+    that high above the landing).
 
     A retreating rise is a cubic Bézier that leaves back and up at 45° and arrives at its top
     vertically, ``retreat`` behind the start: a foot lifting off against the face it climbs
     (a replay that crept ahead of its plan) comes away from the face at once, and rises clear
     of it.
 
-    The rise takes the share of s that makes the foot's speed along the path the same on both
-    sides of the join (both parts are vertical there; the Bézier leaves at 3 |P1 − P0|, the
-    rise arrives at ``rise`` per unit of its own parameter), so the path is C¹ in s and a time
-    law along it keeps the joint velocities continuous.
+    The rise and the drop take the shares of s that make the foot's speed along the path the
+    same on both sides of each join (both parts are vertical there; the Bézier leaves at
+    3 |P1 − P0| and arrives at 3 |P3 − P2|, the rise and the drop move ``rise`` and ``drop``
+    per unit of their own parameters), so the path is C¹ in s and a time law along it keeps
+    the joint velocities continuous.
     """
 
     points: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
     rise: float = 0.0
     #: Horizontal offset (3,) of the rise's top from the start [m]; None: straight up.
     retreat: np.ndarray | None = None
+    drop: float = 0.0
 
     def at(self, s: np.ndarray) -> np.ndarray:
         """Points (M, 3) of the path at s (M,)."""
-        if self.rise <= 0.0:
+        if self.rise <= 0.0 and self.drop <= 0.0:
             return bezier(self.points, s)
-        p0, p1 = self.points[0], self.points[1]
-        split = self.rise / (self.rise + 3.0 * float(np.linalg.norm(p1 - p0)))
-        up = s < split
+        p0, p1, p2, p3 = self.points
+        # The rise ends at a and the drop starts at b: with A = 3 |P1 - P0| and C = 3 |P3 - P2|
+        # the shares are rise : 1 : drop as rise / A : 1 : drop / C.
+        leave, arrive = (3.0 * float(np.linalg.norm(q)) for q in (p1 - p0, p3 - p2))
+        a = self.rise / (self.rise + leave + self.drop * leave / arrive) if self.rise > 0.0 else 0.0
+        b = 1.0 - (
+            self.drop / (self.drop + arrive + self.rise * arrive / leave)
+            if self.drop > 0.0
+            else 0.0
+        )
+        up, down = s < a, s > b
+        mid = ~(up | down)
         out = np.empty((s.shape[0], 3))
-        if self.retreat is not None:
-            out[up] = bezier(self._rising(), s[up] / split)
-        else:
-            out[up] = p0 + np.outer(s[up] / split - 1.0, [0.0, 0.0, self.rise])
-        out[~up] = bezier(self.points, (s[~up] - split) / (1.0 - split))
+        if up.any():
+            if self.retreat is not None:
+                out[up] = bezier(self._rising(), s[up] / a)
+            else:
+                out[up] = p0 + np.outer(s[up] / a - 1.0, [0.0, 0.0, self.rise])
+        out[mid] = bezier(self.points, (s[mid] - a) / (b - a))
+        if down.any():
+            out[down] = p3 - np.outer((s[down] - b) / (1.0 - b), [0.0, 0.0, self.drop])
         return out
 
     def _rising(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -464,20 +479,26 @@ def swing_curve(
     bow: float = 0.0,
     rise: float = 0.0,
     back: float = 0.0,
+    drop: float = 0.0,
 ) -> SwingCurve:
     """The swing from ``start`` to ``end``: :func:`bezier_swing`'s curve, or with ``rise`` > 0 a
     rise of that height first (straight up, or ``back`` away from ``end`` horizontally, see
     :class:`SwingCurve`) and the curve from its top, whose first control point stays ``lift``
-    above ``start``, and at least 2 cm above the top of the rise."""
-    if rise <= 0.0:
+    above ``start``, and at least 2 cm above the top of the rise; with ``drop`` > 0 the curve
+    ends that high above ``end``, its last control point ``land`` above ``end`` and at least
+    2 cm above the top of the drop, and the foot comes straight down from there."""
+    if rise <= 0.0 and drop <= 0.0:
         return SwingCurve(bezier_swing(start, end, lift, land, bow))
-    top = start + np.array([0.0, 0.0, rise])
+    up = np.array([0.0, 0.0, 1.0])
+    top = start + rise * up
     retreat = None
-    if back > 0.0:
+    if rise > 0.0 and back > 0.0:
         ahead = np.array([end[0] - start[0], end[1] - start[1], 0.0])
         retreat = -back * ahead / max(float(np.linalg.norm(ahead)), 1e-12)
         top = top + retreat
-    return SwingCurve(bezier_swing(top, end, max(lift - rise, 0.02), land, bow), rise, retreat)
+    above = end + drop * up
+    points = bezier_swing(top, above, max(lift - rise, 0.02), max(land - drop, 0.02), bow)
+    return SwingCurve(points, rise, retreat, drop)
 
 
 class FeetMove(Piece):
@@ -486,8 +507,8 @@ class FeetMove(Piece):
     Args:
         start: the stance before.
         moves: leg index → (target foot centre (3,), lift [m], land [m]), and optionally a
-            sideways bow [m] (:func:`bezier_swing`), a rise first [m] and its retreat [m]
-            (:func:`swing_curve`).
+            sideways bow [m] (:func:`bezier_swing`), a rise first [m], its retreat [m] and a
+            drop last [m] (:func:`swing_curve`).
         gait: gait label.
         configuration: configuration label while moving.
         contacts: loaded feet at the end (default: the moving feet land loaded).
@@ -502,7 +523,8 @@ class FeetMove(Piece):
             tuple[np.ndarray, float, float]
             | tuple[np.ndarray, float, float, float]
             | tuple[np.ndarray, float, float, float, float]
-            | tuple[np.ndarray, float, float, float, float, float],
+            | tuple[np.ndarray, float, float, float, float, float]
+            | tuple[np.ndarray, float, float, float, float, float, float],
         ],
         *,
         gait: str,
