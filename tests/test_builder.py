@@ -215,6 +215,7 @@ def test_a_walking_foot_stepping_down_behind_a_face_comes_down_straight_when_cre
         REPLAY_CREEP,
         RISE_OVER_TOP,
         RISING_FACE_GAP,
+        SWING_AIR,
     )
     from quadc.gaits.motion import FeetMove
 
@@ -230,16 +231,13 @@ def test_a_walking_foot_stepping_down_behind_a_face_comes_down_straight_when_cre
     stance = b.stance.with_(feet=feet, base=b.stance.base + [0.08, 0.0, 0.0])
     target = b.foot_on_ground(0, 0.375)
 
-    def least_gap(piece: FeetMove, shift: float) -> float:
-        """The foot's least gap to the terrain from first clear to last (creep_clear's)."""
-        gap = b.foot_gaps(piece.foot_paths(_FOOT_GRID)[:, 0] + [shift, 0.0, 0.0])
-        clear = np.flatnonzero(gap > FREE_FOOT_CLEARANCE)
-        return float(gap[clear[0] : clear[-1] + 1].min())
-
     piece = b.swing_piece(stance, 0, target, gait="walking")
     curve = FeetMove(stance, {0: (target, *piece.shapes[0])}, gait="walking")
-    assert least_gap(curve, 0.0) > FREE_FOOT_CLEARANCE  # clear as planned...
-    assert least_gap(curve, -REPLAY_CREEP) < FREE_FOOT_CLEARANCE  # ...not 3.5 cm behind it
+    path = curve.foot_paths(_FOOT_GRID)[:, 0]
+    air = path[b.foot_gaps(path) >= SWING_AIR]
+    assert b.foot_gaps(air).min() > FREE_FOOT_CLEARANCE  # clear as planned...
+    gap, shift = b.creep_gap(curve, 0)
+    assert gap < FREE_FOOT_CLEARANCE and shift == -REPLAY_CREEP  # ...not 3.5 cm behind it
     assert not b.creep_clear(curve, 0)
     room, fall = b.falling_room(curve, 0)
     assert room < RISING_FACE_GAP and fall == pytest.approx(0.15 + RISE_OVER_TOP + r - target[2])
@@ -254,6 +252,46 @@ def test_a_walking_foot_stepping_down_behind_a_face_comes_down_straight_when_cre
     moved = b.swing_piece(stance, 0, target, gait="transition")
     assert moved.curves[0].drop == 0.0
     assert np.array_equal(moved.foot_paths(_FOOT_GRID), curve.foot_paths(_FOOT_GRID))
+
+
+def test_a_swing_that_cannot_allow_for_the_creep_is_refused_first_and_after_a_crawl_more():
+    """5.5 cm past a doorsill's far face not even a straight drop clears the sill's corner with
+    the robot 3.5 cm behind its plan: the walking swing is refused (so that the walking gait
+    tries the nudged footholds), and kept only in its fallback pass; 7.5 cm past it clears
+    3.5 cm, but not the 6.5 cm allowed for once the robot has crawled."""
+    from quadc.gaits.builder import (
+        CRAWL_CREEP,
+        FREE_FOOT_CLEARANCE,
+        LEG_TERRAIN_CLEARANCE,
+        REPLAY_CREEP,
+        LegTerrainError,
+    )
+    from quadc.gaits.motion import FeetMove
+
+    text = (
+        "schema_version: 1\nterrain:\n  - {type: flat, length: 0.05}\n"
+        "  - {type: doorsill, height: 0.15, depth: 0.25}\n"
+        "  - {type: flat, length: 1.0}\n"
+    )
+    b = _builder_on(text)
+    feet = b.stance.feet.copy()
+    feet[0] = b.foot_on_ground(0, 0.22)  # LF on the sill, whose far face is at x = 0.3
+    stance = b.stance.with_(feet=feet, base=b.stance.base + [0.08, 0.0, 0.0])
+    near, far = b.foot_on_ground(0, 0.355), b.foot_on_ground(0, 0.375)
+    with pytest.raises(LegTerrainError, match=r"swing to x = 0\.355 m .*3\.5 cm behind its plan"):
+        b.swing_piece(stance, 0, near, gait="walking")
+    b.landed_clearance = LEG_TERRAIN_CLEARANCE  # the walking gait's fallback pass
+    kept = b.swing_piece(stance, 0, near, gait="walking")
+    assert b.creep_gap(kept, 0)[0] < FREE_FOOT_CLEARANCE
+    b.landed_clearance = 0.015
+    assert b.creep_behind() == REPLAY_CREEP
+    out = b.swing_piece(stance, 0, far, gait="walking")
+    assert b.creep_clear(out, 0)
+    b.pieces.append(FeetMove(b.stance, {}, gait="crawling"))  # the robot has crawled
+    assert b.creep_behind() == pytest.approx(REPLAY_CREEP + CRAWL_CREEP)
+    assert not b.creep_clear(out, 0)
+    with pytest.raises(LegTerrainError, match=r"6\.5 cm behind its plan"):
+        b.swing_piece(stance, 0, far, gait="walking")
 
 
 def test_a_leg_in_the_terrain_is_refused_naming_the_leg(builder):

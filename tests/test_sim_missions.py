@@ -130,6 +130,14 @@ FOUND_IN_PHYSICS = {
         "{type: slope, length: 0.97, angle_deg: -5.26}",
         "{type: doorsill, height: 0.172, depth: 0.228}",
     ),
+    # Stones, then a high sand case (seed 24): the crawl left the body 4.7 cm behind its plan
+    # and turned, and out of the case the front feet came down 5.5 cm short, on its wall. A
+    # swing now allows for CRAWL_CREEP more once the robot has crawled, and the front feet land
+    # further out.
+    "a_sand_case_after_stones": _course(
+        "{type: stones, length: 0.854, height: 0.08, stone_size: 0.039, seed: 200}",
+        "{type: sand, length: 0.937, height: 0.096, sink: 0.025}",
+    ),
 }
 
 

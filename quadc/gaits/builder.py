@@ -124,6 +124,14 @@ LANDED_LEG_CLEARANCE = 0.015
 #: planned 18 mm clear, lay on the wall for 2.3 s. Calibrated in MuJoCo: 3 cm leaves a 0.26 s
 #: touch; 4 cm moves sand_stones' sand exit, and that table then fails on its own stones.
 REPLAY_CREEP = 0.035
+#: How much further behind its plan the robot may be once it has crawled [m]: a crawl lags by
+#: 2-8 cm over 1.5 m of 4 cm stones in MuJoCo (in phase 2 its feet slip back on the stones),
+#: and the heading it loses there moves a foot at the side another centimetre. Out of a sand
+#: case 1.5 m after 0.85 m of stones the front feet came down 5.5 cm short, on the wall.
+CRAWL_CREEP = 0.03
+#: A swinging foot keeps FREE_FOOT_CLEARANCE with the robot off its plan where it is this far
+#: or more off the terrain as planned [m]: lifting off and landing it stands on its footing.
+SWING_AIR = 0.02
 #: Least gap the planner leaves between a thigh or shank and the body or a wheel [m]; the
 #: checker fails any overlap.
 SELF_CLEARANCE = 0.001
@@ -900,10 +908,12 @@ class GaitBuilder:
         swing that would bring the leg's thigh or shank within SELF_CLEARANCE of the body (a
         foot lifted high beside a body shifted and pitched over steep stairs) bows its path
         sideways by the first of SWING_BOWS that keeps it clear, or fails (GaitError). A
-        walking or climbing swing whose foot would not clear the terrain with the robot
-        REPLAY_CREEP off its plan (:meth:`creep_clear`) comes down straight over its landing
-        past the face it steps down from (:meth:`falling_room`), or rises higher, where that
-        clears; else the first swing that fits is kept.
+        walking or climbing swing whose foot would not clear the terrain with the robot off
+        its plan (:meth:`creep_clear`) comes down straight over its landing past the face it
+        steps down from (:meth:`falling_room`), or rises higher, where that clears; else it
+        fails with a LegTerrainError while ``landed_clearance`` is above
+        LEG_TERRAIN_CLEARANCE (the walking gait then tries the nudged footholds), and the
+        first swing that fits is kept where it is not.
         """
         start = stance.feet[leg]
         top_start = max(float(start[2]), float(target[2]))
@@ -974,24 +984,49 @@ class GaitBuilder:
             lift += 0.03
             land += 0.03
         if fallback is not None:
+            if self.landed_clearance > LEG_TERRAIN_CLEARANCE:
+                # So that the walking gait tries the nudged footholds first (as for the landed
+                # leg, see :meth:`_landed_clear`); where none works, this swing.
+                gap, shift = self.creep_gap(fallback, leg)
+                if gap < FREE_FOOT_CLEARANCE:
+                    raise LegTerrainError(
+                        where,
+                        f"{LEGS[leg]}'s foot would come within {gap * 1000:.1f} mm of the "
+                        f"terrain on its swing to x = {target[0]:.3f} m with the robot "
+                        f"{abs(shift) * 100:.1f} cm {'behind' if shift < 0 else 'ahead of'} "
+                        "its plan",
+                    )
             return self._landed_clear(fallback, leg, where)
         raise LegTerrainError(
             where, f"{LEGS[leg]} cannot swing clear of the terrain to x = {target[0]:.3f} m"
         )
 
     def creep_clear(self, piece: FeetMove, leg: int) -> bool:
-        """Whether a walking or climbing swing's foot, once clear of the terrain and until it
-        comes down to land, keeps FREE_FOOT_CLEARANCE from it with the robot REPLAY_CREEP off
-        its plan either way (other gaits place their feet where they must: True)."""
+        """Whether a walking or climbing swing's foot clears the terrain with the robot off its
+        plan (:meth:`creep_gap`; other gaits place their feet where they must: True)."""
+        return self.creep_gap(piece, leg)[0] >= FREE_FOOT_CLEARANCE
+
+    def creep_gap(self, piece: FeetMove, leg: int) -> tuple[float, float]:
+        """The least gap [m] between a walking or climbing swing's foot and the terrain, over
+        the path where the foot is SWING_AIR or more off it as planned, with the robot off its
+        plan: REPLAY_CREEP ahead, or behind by :meth:`creep_behind`; and that shift [m] (inf
+        and 0 for other gaits)."""
         if piece.gait not in ("walking", "climbing"):
-            return True
+            return math.inf, 0.0
         path = piece.foot_paths(_FOOT_GRID)[:, leg]
-        for shift in (-REPLAY_CREEP, REPLAY_CREEP):
-            gap = self.foot_gaps(path + np.array([shift, 0.0, 0.0]))
-            clear = np.flatnonzero(gap > FREE_FOOT_CLEARANCE)
-            if clear.size and float(gap[clear[0] : clear[-1] + 1].min()) < FREE_FOOT_CLEARANCE:
-                return False
-        return True
+        air = path[self.foot_gaps(path) >= SWING_AIR]
+        worst = (math.inf, 0.0)
+        for shift in (-self.creep_behind(), REPLAY_CREEP):
+            if air.size:
+                gap = float(self.foot_gaps(air + np.array([shift, 0.0, 0.0])).min())
+                worst = min(worst, (gap, shift))
+        return worst
+
+    def creep_behind(self) -> float:
+        """How far behind its plan the replay may be by now [m]: REPLAY_CREEP, and CRAWL_CREEP
+        more once the robot has crawled."""
+        crawled = any(p.gait == "crawling" for p in self.pieces)
+        return REPLAY_CREEP + (CRAWL_CREEP if crawled else 0.0)
 
     def _landed_clear(self, piece: FeetMove, leg: int, where: str) -> FeetMove:
         """The swing, if its leg, landed, keeps ``landed_clearance`` from the terrain, and a
