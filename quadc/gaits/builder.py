@@ -132,6 +132,9 @@ CRAWL_CREEP = 0.03
 #: A swinging foot keeps FREE_FOOT_CLEARANCE with the robot off its plan where it is this far
 #: or more off the terrain as planned [m]: lifting off and landing it stands on its footing.
 SWING_AIR = 0.02
+#: The gaits whose steps allow for the replay's creep (the others place their feet where they
+#: must).
+_STEPPING_GAITS = ("walking", "climbing")
 #: Least gap the planner leaves between a thigh or shank and the body or a wheel [m]; the
 #: checker fails any overlap.
 SELF_CLEARANCE = 0.001
@@ -244,6 +247,11 @@ class Balance:
 
     margin: float
     sigma: float
+
+
+def _off_plan(shift: float) -> str:
+    """``shift`` [m] along x as the robot's place against its plan: "3.5 cm behind its plan"."""
+    return f"{abs(shift) * 100:.1f} cm {'behind' if shift < 0 else 'ahead of'} its plan"
 
 
 class GaitBuilder:
@@ -993,8 +1001,7 @@ class GaitBuilder:
                         where,
                         f"{LEGS[leg]}'s foot would come within {gap * 1000:.1f} mm of the "
                         f"terrain on its swing to x = {target[0]:.3f} m with the robot "
-                        f"{abs(shift) * 100:.1f} cm {'behind' if shift < 0 else 'ahead of'} "
-                        "its plan",
+                        f"{_off_plan(shift)}",
                     )
             return self._landed_clear(fallback, leg, where)
         raise LegTerrainError(
@@ -1011,16 +1018,16 @@ class GaitBuilder:
         the path where the foot is SWING_AIR or more off it as planned, with the robot off its
         plan: REPLAY_CREEP ahead, or behind by :meth:`creep_behind`; and that shift [m] (inf
         and 0 for other gaits)."""
-        if piece.gait not in ("walking", "climbing"):
+        if piece.gait not in _STEPPING_GAITS:
             return math.inf, 0.0
         path = piece.foot_paths(_FOOT_GRID)[:, leg]
         air = path[self.foot_gaps(path) >= SWING_AIR]
-        worst = (math.inf, 0.0)
-        for shift in (-self.creep_behind(), REPLAY_CREEP):
-            if air.size:
-                gap = float(self.foot_gaps(air + np.array([shift, 0.0, 0.0])).min())
-                worst = min(worst, (gap, shift))
-        return worst
+        if not air.size:
+            return math.inf, 0.0
+        return min(
+            (float(self.foot_gaps(air + np.array([shift, 0.0, 0.0])).min()), shift)
+            for shift in (-self.creep_behind(), REPLAY_CREEP)
+        )
 
     def creep_behind(self) -> float:
         """How far behind its plan the replay may be by now [m]: REPLAY_CREEP, and CRAWL_CREEP
@@ -1036,16 +1043,12 @@ class GaitBuilder:
         if self.landed_clearance <= LEG_TERRAIN_CLEARANCE:
             return piece
         shifts = [0.0]
-        if piece.gait in ("walking", "climbing"):
+        if piece.gait in _STEPPING_GAITS:
             shifts += [-REPLAY_CREEP, REPLAY_CREEP]
         for shift in shifts:
             gap = self.leg_clearance(piece, [leg], _LANDED, shift)
             if gap < (LEG_TERRAIN_CLEARANCE if shift else self.landed_clearance):
-                off = (
-                    f" {abs(shift) * 100:.1f} cm {'behind' if shift < 0 else 'ahead of'} its plan"
-                    if shift
-                    else ""
-                )
+                off = f" {_off_plan(shift)}" if shift else ""
                 raise LegTerrainError(
                     where,
                     f"{LEGS[leg]}'s leg, landed at x = {piece.end.feet[leg, 0]:.3f} m, would "

@@ -136,12 +136,7 @@ def flip_pieces(b: GaitBuilder, stance: Stance, leg: int, where: str) -> list[Pi
 
 
 def _flip_candidate(
-    b: GaitBuilder,
-    stance: Stance,
-    leg: int,
-    angle: float,
-    lift: float,
-    where: str,
+    b: GaitBuilder, stance: Stance, leg: int, angle: float, lift: float, where: str
 ) -> list[Piece] | None:
     """The flip's pieces for one direction and lift, or None if they are not clear."""
     geo = b.robot.legs[LEGS[leg]]
