@@ -776,7 +776,7 @@ class _Reader:
             return "a list"
         if isinstance(node, MappingNode):
             return "a mapping"
-        if node.style is not None:
+        if isinstance(node, ScalarNode) and node.style is not None:
             return "a string"
         return {
             "bool": "a boolean",
