@@ -510,13 +510,13 @@ def compile_command(
     targets = {fmt: folder / f"{mission.name}.{fmt}" for fmt in dict.fromkeys(wanted)}
     refuse_existing(targets.values(), overwrite)
     busy = err.status(f"compiling {mission.name}") if err.is_terminal else nullcontext()
-    encoding: dict[str, Encoding] = {}
+    encoding: list[Encoding] = []
 
     def encode(traj: Any, robot: Any) -> None:
-        # Each file is encoded in a process of its own while the table is checked.
+        # The files are encoded in one other process while this one checks the table: one,
+        # not one per file, so that the check keeps a core of its own.
         encoders = {"csv": lambda: csv_bytes(traj), "mcap": lambda: mcap_bytes(traj, robot)}
-        for fmt in targets:
-            encoding[fmt] = Encoding({fmt: encoders[fmt]})
+        encoding.append(Encoding({fmt: encoders[fmt] for fmt in targets}))
 
     try:
         with busy:
@@ -525,9 +525,9 @@ def compile_command(
         if not compiled.report.ok:
             print_violations(compiled.report, f"{mission.name}: the compiled table fails its check")
             raise Failed(f"{mission.name}: the table is infeasible; nothing was written")
-        files = {fmt: job.result()[fmt] for fmt, job in encoding.items()}
+        files = encoding[0].result()
     finally:
-        for job in encoding.values():
+        for job in encoding:
             job.cancel()
     folder.mkdir(parents=True, exist_ok=True)
     for fmt, path in targets.items():

@@ -25,6 +25,23 @@ def test_the_bytes_come_back_in_the_encoders_order():
     assert int(files["pid"]) != os.getpid()  # encoded in another process
 
 
+def test_every_encoder_runs_before_the_parent_reads(tmp_path):
+    # The parent reads the pipe only once its check is done: a first file larger than the
+    # pipe's buffer must not hold back the encoding of the next.
+    done = tmp_path / "done"
+
+    def second() -> bytes:
+        done.write_bytes(b"")
+        return b"second"
+
+    encoding = Encoding({"big": lambda: b"x" * (4 << 20), "second": second})
+    deadline = time.monotonic() + 20
+    while not done.exists() and time.monotonic() < deadline:
+        time.sleep(0.01)
+    assert done.exists()
+    assert encoding.result()["second"] == b"second"
+
+
 def test_an_encoders_error_is_raised_here_as_itself():
     def bad() -> bytes:
         raise TableError("t.csv", "no such table")

@@ -29,13 +29,17 @@ def _encode(send: Connection, encoders: dict[str, Callable[[], bytes]]) -> None:
     """The child: each encoder's bytes, or the exception it raised, in order."""
     # Ctrl-C reaches the whole process group: the parent stops this process itself.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    # Everything is encoded before anything is sent: a send blocks until the parent, still
+    # checking the table, reads the pipe.
+    results: list[tuple[str, bool, object]] = []
     for name, encode in encoders.items():
         try:
-            data = encode()
+            results.append((name, True, encode()))
         except Exception as err:  # handed to the parent, which raises it
-            send.send((name, False, _portable(err)))
+            results.append((name, False, _portable(err)))
             break
-        send.send((name, True, data))
+    for result in results:
+        send.send(result)
     send.close()
 
 
