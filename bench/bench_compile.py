@@ -12,7 +12,7 @@ and the MCAP included: the issue's figure); and the motion's duration against tw
 lower bounds of it: the pure joint-speed bound (Σ over samples of max_j |Δq_j| / v_max, which
 ignores acceleration) and the rest-to-rest bound (each piece of a static gait starts and ends at
 rest; per piece, the slowest coordinate's bang-bang time over its travel at the speed and
-acceleration limits, the body's included).
+acceleration limits, the body's included, at the piece's own body acceleration limit).
 """
 
 from __future__ import annotations
@@ -50,18 +50,19 @@ def rest_to_rest_bound(result: Compiled) -> float:
             [timing.PITCH_SPEED],
         ]
     )
-    a = np.concatenate(
-        [
-            np.full(12, result.mission.limits.joint_accel),
-            np.full(3, timing.BASE_ACCEL),
-            [timing.PITCH_ACCEL],
-        ]
-    )
     total = 0.0
     for k in np.unique(s.piece_index[s.piece_index >= 0]):
         rows = np.flatnonzero(s.piece_index == k)
         rows = np.concatenate([[max(rows[0] - 1, 0)], rows])  # from the sample before it
         travel = np.abs(np.diff(coords[rows], axis=0)).sum(axis=0)
+        # The body's acceleration limit is the piece's own (less on a slope).
+        a = np.concatenate(
+            [
+                np.full(12, result.mission.limits.joint_accel),
+                np.full(3, s.pieces[k].base_accel),
+                [timing.PITCH_ACCEL],
+            ]
+        )
         total += float(_bang_bang(travel, v, a).max())
     return total
 

@@ -21,7 +21,7 @@ from quadc.configurations import Configuration, standard_posture
 from quadc.gaits.builder import GaitBuilder
 from quadc.gaits.climbing import body_pose
 from quadc.gaits.crawling import crawl_to
-from quadc.gaits.motion import Stance
+from quadc.gaits.motion import Piece, Stance
 from quadc.gaits.transitions import (
     from_sprawling,
     resting_pose,
@@ -34,7 +34,7 @@ from quadc.mission import Mission, load_mission
 from quadc.planner import Plan, make_plan, switch_for, walk_params
 from quadc.robot import LEGS, Robot, pitch_quat
 from quadc.terrain import Terrain
-from quadc.timing import Samples, retime, time_piece
+from quadc.timing import Samples, body_accel, retime, time_piece
 from quadc.trajectory import TableMeta, Trajectory
 
 
@@ -138,6 +138,12 @@ def _switch_rule(b: GaitBuilder, terrain: Terrain):
     return rule
 
 
+def _slope_under(terrain: Terrain, piece: Piece) -> float:
+    """The steepest slope under the piece's feet, at its start or its end [rad]."""
+    x = np.concatenate([piece.start.feet[:, 0], piece.end.feet[:, 0]])
+    return float(np.abs(terrain.slope_angle(x)).max())
+
+
 def build_pieces(mission: Mission, terrain: Terrain, robot: Robot, plan: Plan) -> GaitBuilder:
     """Carry out the plan's actions; the builder holds the pieces."""
     b = GaitBuilder(
@@ -186,7 +192,13 @@ def compile_mission(
     plan = make_plan(mission, terrain, robot)
     builder = build_pieces(mission, terrain, robot, plan)
     accel = mission.limits.joint_accel
-    timed = [time_piece(robot, piece, accel) for piece in builder.pieces]
+    friction = mission.limits.friction
+    timed = [
+        time_piece(
+            robot, piece, accel, base_accel=body_accel(friction, _slope_under(terrain, piece))
+        )
+        for piece in builder.pieces
+    ]
     rate = rate_hz or mission.rate_hz
     samples = retime(robot, timed, rate, accel)
     meta = TableMeta(

@@ -16,7 +16,15 @@ The joint limits are the URDF velocity (15 rpm) and the documented joint acceler
 table — which the checker differentiates numerically — stays inside them.
 The base limits keep body moves quasi-static: body moves happen on four supports, where the
 support rectangle leaves at least ~0.1 m around the centre of mass, and a body acceleration
-of 1.5 m/s² moves the zero-moment point by a·z/g ≈ 0.07 m at most.
+of 1.5 m/s² moves the zero-moment point by a·z/g ≈ 0.07 m at most. On a slope the feet already
+push along it to hold the robot against gravity, and what they can push more is what the
+friction leaves, μ cos θ − sin θ of the weight instead of μ: the body accelerates less in that
+proportion (:func:`body_accel`; 0.51 m/s² at 20.9° with μ = 0.6). At 1.5 m/s² on the steepest
+slope of the capability the feet slipped in MuJoCo and the robot fell.
+
+Between its grid points the time law's arc length maps to σ by a monotone cubic (C¹): with a
+linear map the joints' speed would jump at every grid point, which the sampled table's second
+differences see as accelerations 10 % over the limit (and a 1 kHz sampling as five times it).
 
 Samples are then taken at t = k / rate; at each, the piece is evaluated exactly at its σ.
 The first and last samples are held at rest for :data:`REST_HOLD` so a robot standing still
@@ -42,6 +50,8 @@ ACCEL_SAFETY = 0.90
 #: Body (base) speed and acceleration limits [m/s], [m/s²] — see the module docstring.
 BASE_SPEED = 0.5
 BASE_ACCEL = 1.5
+#: The least share of BASE_ACCEL a body move keeps on a slope (:func:`body_accel`) [-].
+BODY_ACCEL_FLOOR = 0.1
 #: Body pitch rate and angular acceleration limits [rad/s], [rad/s²].
 PITCH_SPEED = 0.5
 PITCH_ACCEL = 2.0
@@ -63,6 +73,8 @@ class TimedPiece:
         times: time at the grid points (M,) [s], 0 at the start.
         speeds: path speed λ̇ at the grid points (M,) [rad/s].
         duration: [s].
+        base_accel: the body's acceleration limit it was timed with (:func:`body_accel`)
+            [m/s²].
     """
 
     piece: Piece
@@ -71,6 +83,7 @@ class TimedPiece:
     times: np.ndarray
     speeds: np.ndarray
     duration: float
+    base_accel: float = BASE_ACCEL
 
     @property
     def length(self) -> float:
@@ -98,7 +111,30 @@ class TimedPiece:
         """The piece's parameter σ at time t of the piece."""
         if self.length == 0.0:
             return np.where(np.asarray(t) >= self.duration, 1.0, 0.0)
-        return np.interp(self.arc_at(t), self.arc, self.sigma)
+        return _pchip(self.arc, self.sigma, self.arc_at(t))
+
+
+def _pchip(x: np.ndarray, y: np.ndarray, at: np.ndarray) -> np.ndarray:
+    """Monotone piecewise-cubic (Fritsch-Carlson) interpolation of increasing y(x) at ``at``."""
+    h = np.diff(x)
+    delta = np.diff(y) / h
+    d = np.empty_like(y)
+    d[0], d[-1] = delta[0], delta[-1]
+    w1 = 2 * h[1:] + h[:-1]
+    w2 = h[1:] + 2 * h[:-1]
+    same = delta[:-1] * delta[1:] > 0
+    safe0 = np.where(same, delta[:-1], 1.0)
+    safe1 = np.where(same, delta[1:], 1.0)
+    d[1:-1] = np.where(same, (w1 + w2) / (w1 / safe0 + w2 / safe1), 0.0)
+    i = np.clip(np.searchsorted(x, at, side="right") - 1, 0, x.size - 2)
+    s = np.clip((at - x[i]) / h[i], 0.0, 1.0)
+    s2, s3 = s * s, s * s * s
+    return (
+        (2 * s3 - 3 * s2 + 1) * y[i]
+        + (s3 - 2 * s2 + s) * h[i] * d[i]
+        + (-2 * s3 + 3 * s2) * y[i + 1]
+        + (s3 - s2) * h[i] * d[i + 1]
+    )
 
 
 def _coordinates(points: PathPoints) -> np.ndarray:
@@ -106,26 +142,45 @@ def _coordinates(points: PathPoints) -> np.ndarray:
     return np.concatenate([points.joints, points.base, points.pitch[:, None]], axis=1)
 
 
-def _limits(robot: Robot, joint_accel: float, scale: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
+def body_accel(friction: float, slope: float) -> float:
+    """The body's acceleration limit with feet on a slope of ``slope`` [rad] (either way) and
+    friction μ [m/s²]: :data:`BASE_ACCEL` scaled by the share of the friction left after
+    holding the robot against gravity, (μ cos θ − sin |θ|) / μ, at least
+    :data:`BODY_ACCEL_FLOOR` of it."""
+    spare = (friction * math.cos(slope) - math.sin(abs(slope))) / friction
+    return BASE_ACCEL * max(spare, BODY_ACCEL_FLOOR)
+
+
+def _limits(
+    robot: Robot, joint_accel: float, scale: float = 1.0, base_accel: float = BASE_ACCEL
+) -> tuple[np.ndarray, np.ndarray]:
     speed = np.concatenate([robot.velocity_limit * SPEED_SAFETY, [BASE_SPEED] * 3, [PITCH_SPEED]])
     accel = np.concatenate(
-        [np.full(12, joint_accel * ACCEL_SAFETY), [BASE_ACCEL] * 3, [PITCH_ACCEL]]
+        [np.full(12, joint_accel * ACCEL_SAFETY), [base_accel] * 3, [PITCH_ACCEL]]
     )
     return speed * min(1.0, np.sqrt(scale)), accel * scale
 
 
-def time_piece(robot: Robot, piece: Piece, joint_accel: float, scale: float = 1.0) -> TimedPiece:
+def time_piece(
+    robot: Robot,
+    piece: Piece,
+    joint_accel: float,
+    scale: float = 1.0,
+    base_accel: float = BASE_ACCEL,
+) -> TimedPiece:
     """Time one piece rest to rest (see the module docstring).
 
     ``scale`` (<= 1) shrinks the acceleration limits (and the speed limits by its square
-    root), for a piece whose sampled motion broke a limit the grid could not see.
+    root), for a piece whose sampled motion broke a limit the grid could not see;
+    ``base_accel`` is the body's acceleration limit where the piece stands
+    (:func:`body_accel`) [m/s²].
     """
     coarse = np.linspace(0.0, 1.0, _COARSE)
     q = _coordinates(piece.evaluate(robot, coarse))
     rough = float(np.linalg.norm(np.diff(q[:, :12], axis=0), axis=1).sum())
     if rough == 0.0 and np.abs(np.diff(q, axis=0)).max() == 0.0:
         zeros = np.zeros(_COARSE)
-        return TimedPiece(piece, coarse, zeros, zeros, zeros, 0.0)
+        return TimedPiece(piece, coarse, zeros, zeros, zeros, 0.0, base_accel)
     m = int(np.clip(np.ceil(rough / _GRID_STEP), 2 * _COARSE, 4000)) + 1
     sigma = np.linspace(0.0, 1.0, m)
     q = _coordinates(piece.evaluate(robot, sigma))
@@ -135,7 +190,7 @@ def time_piece(robot: Robot, piece: Piece, joint_accel: float, scale: float = 1.
     arc = np.concatenate([[0.0], np.cumsum(step)])
     d1 = np.gradient(q, arc, axis=0)
     d2 = np.gradient(d1, arc, axis=0)
-    speed, accel = _limits(robot, joint_accel, scale)
+    speed, accel = _limits(robot, joint_accel, scale, base_accel)
     a1 = np.maximum(np.abs(d1), 1e-12)
     a2 = np.abs(d2)
     # Velocity limit curve: speed, and the curvature term alone, at every grid point.
@@ -151,7 +206,7 @@ def time_piece(robot: Robot, piece: Piece, joint_accel: float, scale: float = 1.
     v = np.sqrt(x)
     dt = 2.0 * step / np.maximum(v[1:] + v[:-1], 1e-12)
     times = np.concatenate([[0.0], np.cumsum(dt)])
-    return TimedPiece(piece, sigma, arc, times, v, float(times[-1]))
+    return TimedPiece(piece, sigma, arc, times, v, float(times[-1]), base_accel)
 
 
 @njit(cache=True)
@@ -311,20 +366,44 @@ def sample(
     )
 
 
-def limit_excess(samples: Samples, robot: Robot, joint_accel: float) -> np.ndarray:
-    """Samples (N,) at which the sampled joints exceed the speed or acceleration limits.
+def limit_ratios(samples: Samples, robot: Robot, joint_accel: float) -> np.ndarray:
+    """How far each sample (N,) goes into its joints' limits: the largest of |accel| / limit
+    and (|speed| / limit)² over the joints, so that > 1 is an excess and a piece re-timed with
+    its accelerations scaled by 1/ratio (and so its speeds by the root) comes back inside.
 
     The same finite differences as the checker: speed |Δq|/dt, acceleration (q₊ − 2q + q₋)/dt²
     with the robot at rest before the first and after the last row.
     """
+    speed, accel = _differences(samples)
+    return np.maximum(
+        (accel / joint_accel).max(axis=1), ((speed / robot.velocity_limit) ** 2).max(axis=1)
+    )
+
+
+def limit_excess(samples: Samples, robot: Robot, joint_accel: float) -> np.ndarray:
+    """Samples (N,) at which the sampled joints exceed the speed or acceleration limits
+    (the differences of :func:`limit_ratios`)."""
+    speed, accel = _differences(samples)
+    too_fast = (speed > robot.velocity_limit).any(axis=1)
+    return np.asarray(too_fast | (accel > joint_accel).any(axis=1))
+
+
+def _differences(samples: Samples) -> tuple[np.ndarray, np.ndarray]:
+    """|speed| and |acceleration| (N, 12) of the sampled joints, as the checker takes them."""
     q = samples.joints
     dt = float(samples.time[1] - samples.time[0])
     padded = np.concatenate([q[:1], q, q[-1:]])
     accel = np.abs(padded[2:] - 2 * padded[1:-1] + padded[:-2]) / dt**2
     speed = np.zeros_like(q)
     speed[1:] = np.abs(np.diff(q, axis=0)) / dt
-    too_fast = (speed > robot.velocity_limit).any(axis=1)
-    return too_fast | (accel > joint_accel).any(axis=1)
+    return speed, accel
+
+
+#: A re-timed piece's accelerations are scaled by this over its worst sample's ratio
+#: (:func:`limit_ratios`), between the bounds below, each round [-]: a 2 % excess costs the
+#: piece ~7 % of its acceleration, not 40 %.
+RETIME_TARGET = 0.95
+RETIME_SCALES = (0.6, 0.95)
 
 
 def retime(
@@ -334,8 +413,11 @@ def retime(
 
     The time law limits every coordinate on a grid along the path; a path whose derivatives
     change faster than that grid resolves (a leg passing near its HAA singularity, the
-    junction of two pieces) can still break a limit between grid points. Such pieces are
-    timed again with their accelerations scaled down, until the samples keep the limits.
+    junction of two pieces, a swing's straight rise meeting its curve) can still break a
+    limit between grid points. Each round, the pieces whose samples enter a breaking sample's
+    differences (its own, and its neighbours' at a junction) are timed again with their
+    accelerations scaled down by as much as the worst such sample is over
+    (:data:`RETIME_TARGET`), until the samples keep the limits.
     """
     scales = [1.0] * len(timed)
     timed = list(timed)
@@ -345,15 +427,20 @@ def retime(
         bad = np.flatnonzero(limit_excess(samples, robot, joint_accel))
         if bad.size == 0:
             break
-        rows = np.unique(np.clip(np.concatenate([bad - 1, bad, bad + 1]), 0, samples.time.size - 1))
-        hit = {int(k) + d for k in samples.piece_index[rows] if k >= 0 for d in (-1, 0, 1)}
-        hit = {k for k in hit if 0 <= k < len(samples.pieces)}
+        ratios = limit_ratios(samples, robot, joint_accel)
+        worst: dict[int, float] = {}
+        last = samples.time.size - 1
+        for row in bad.tolist():
+            for k in samples.piece_index[max(row - 1, 0) : min(row + 1, last) + 1]:
+                if k >= 0:
+                    worst[int(k)] = max(worst.get(int(k), 0.0), float(ratios[row]))
         kept = [t for t in timed if t.duration > 0.0] or timed[:1]
-        for k in hit:
+        for k, ratio in worst.items():
             original = timed.index(kept[k])
-            scales[original] *= 0.6
+            scales[original] *= float(np.clip(RETIME_TARGET / ratio, *RETIME_SCALES))
+            again = timed[original]
             timed[original] = time_piece(
-                robot, timed[original].piece, joint_accel, scales[original]
+                robot, again.piece, joint_accel, scales[original], again.base_accel
             )
         samples = sample(robot, timed, rate_hz, cache)
     return samples
@@ -363,11 +450,16 @@ __all__ = [
     "ACCEL_SAFETY",
     "BASE_ACCEL",
     "BASE_SPEED",
+    "BODY_ACCEL_FLOOR",
     "REST_HOLD",
+    "RETIME_SCALES",
+    "RETIME_TARGET",
     "SPEED_SAFETY",
     "Samples",
     "TimedPiece",
+    "body_accel",
     "limit_excess",
+    "limit_ratios",
     "retime",
     "sample",
     "time_piece",

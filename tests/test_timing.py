@@ -1,12 +1,26 @@
-"""The time law as the compiler uses it: limits kept, rests at both ends, the re-timing rounds'
-cache invisible in the result."""
+"""The time law as the compiler uses it: limits kept, rests at both ends and between samples,
+the re-timing rounds' cache invisible in the result, only the pieces at a breaking sample timed
+again and by as much as it breaks."""
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 import pytest
 
-from quadc.timing import limit_excess, sample
+from quadc.timing import (
+    BASE_ACCEL,
+    BODY_ACCEL_FLOOR,
+    RETIME_SCALES,
+    RETIME_TARGET,
+    body_accel,
+    limit_excess,
+    limit_ratios,
+    retime,
+    sample,
+    time_piece,
+)
 from tests.missions import compiled
 
 
@@ -29,3 +43,58 @@ def test_the_samples_keep_the_limits_and_rest_at_both_ends(name):
     assert np.array_equal(samples.joints[0], samples.joints[1])
     assert np.array_equal(samples.joints[-1], samples.joints[-2])
     assert samples.time[-1] >= samples.bound  # never faster than the joint-speed bound
+
+
+def test_between_the_samples_a_walk_keeps_the_acceleration_limit():
+    # The arc length maps to σ by a C¹ curve: the joints' speed has no jump at the time law's
+    # grid points, which a 1 kHz sampling would see as spikes (50-60 rad/s² with a linear map).
+    result = compiled("gap")
+    accel = result.mission.limits.joint_accel
+    worst = 0.0
+    for timed in result.samples.pieces:
+        t = np.arange(0.0, timed.duration, 0.001)
+        q = timed.piece.evaluate(result.robot, timed.sigma_at(t)).joints
+        worst = max(worst, float(np.abs(np.diff(q, 2, axis=0)).max()) / 0.001**2)
+    assert 0.5 * accel < worst <= accel
+
+
+def test_only_the_pieces_at_a_breaking_sample_are_timed_again_by_what_it_breaks():
+    result = compiled("gap")
+    robot, rate = result.robot, result.mission.rate_hz
+    tighter = 0.9 * result.mission.limits.joint_accel  # the pieces are timed for 10 rad/s²
+    timed = [time_piece(robot, t.piece, tighter / 0.9) for t in result.samples.pieces]
+    before = sample(robot, timed, rate)
+    ratios = limit_ratios(before, robot, tighter)
+    breaking = np.flatnonzero(limit_excess(before, robot, tighter))
+    assert breaking.size and np.all(ratios[breaking] > 1.0)
+    worst: dict[int, float] = {}
+    for row in breaking:  # the pieces whose samples enter the row's differences
+        for k in before.piece_index[row - 1 : row + 2]:
+            worst[int(k)] = max(worst.get(int(k), 0.0), float(ratios[row]))
+    after = retime(robot, timed, rate, tighter, rounds=1)
+    assert 0 < len(worst) < len(timed)
+    for k, (old, new) in enumerate(zip(timed, after.pieces, strict=True)):
+        if k not in worst:
+            assert new is old
+            continue
+        scale = float(np.clip(RETIME_TARGET / worst[k], *RETIME_SCALES))
+        assert scale > RETIME_SCALES[0]  # ~2 % over: scaled by less than the floor of 0.6
+        again = time_piece(robot, old.piece, tighter, scale)
+        assert np.array_equal(new.times, again.times) and new.duration > old.duration
+
+
+def test_the_body_accelerates_less_on_a_slope_by_the_friction_left_there():
+    assert body_accel(0.6, 0.0) == BASE_ACCEL
+    steep = math.radians(20.9)  # the capability's steepest slope at μ = 0.6, about
+    assert body_accel(0.6, steep) == pytest.approx(0.51, abs=0.005)
+    assert body_accel(0.6, -steep) == body_accel(0.6, steep)  # up or down
+    assert body_accel(0.6, math.atan(0.6)) == BASE_ACCEL * BODY_ACCEL_FLOOR  # nothing left
+    result = compiled("slopes")
+    friction = result.mission.limits.friction
+    on_slopes = 0
+    for timed in result.samples.pieces:
+        feet = np.concatenate([timed.piece.start.feet[:, 0], timed.piece.end.feet[:, 0]])
+        slope = float(np.abs(result.terrain.slope_angle(feet)).max())
+        assert timed.base_accel == body_accel(friction, slope)
+        on_slopes += slope > 0.1
+    assert on_slopes > 20
