@@ -158,7 +158,7 @@ def build_pieces(mission: Mission, terrain: Terrain, robot: Robot, plan: Plan) -
             assert action.configuration is not None  # the planner sets it for switches
             switch_configuration(b, action.configuration, where)
         elif action.kind == "to_sprawling":
-            to_sprawling(b, where, action.x)
+            to_sprawling(b, where, action.x, creep=action.creep)
         elif action.kind == "crawl":
             crawl_to(b, action.x)
         elif action.kind == "from_sprawling":

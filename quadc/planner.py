@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from quadc.configurations import SPRAWL_REACH_FRACTION, Configuration
-from quadc.gaits.builder import SWING_CLEARANCE
+from quadc.gaits.builder import REPLAY_CREEP, SWING_CLEARANCE
 from quadc.gaits.crawling import CRAWL_STRIDE
 from quadc.gaits.transitions import SPREAD
 from quadc.gaits.walking import WalkParams
@@ -62,11 +62,14 @@ class Action:
         kind: ``walk``, ``switch``, ``to_sprawling``, ``crawl`` or ``from_sprawling``.
         x: where the action ends (walk, crawl) or happens (switches) — the body centre [m].
         configuration: the target of a ``switch``.
+        creep: how far ahead of its plan a ``to_sprawling`` allows the robot to arrive [m]
+            (:func:`creep_ahead`).
     """
 
     kind: str
     x: float
     configuration: Configuration | None = None
+    creep: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -128,6 +131,31 @@ def walk_params(
     return WalkParams(stride=stride, max_step=max_step, clearance=clearance, gait=gait)
 
 
+def creep_ahead(terrain: Terrain, x: float) -> float:
+    """How far ahead of its plan the robot may come to ``x`` [m]: REPLAY_CREEP if it walks
+    there with its knees forward, else 0.
+
+    It walks with them forward after a descent (stairs or a slope down, or a doorsill, stepped
+    off knee by knee) until a climb or a sand case turns them backward (:func:`switch_for`);
+    knees forward, the replay creeps ahead of its plan by about 1.5 cm per metre, more going
+    down. After four stairs down and 1.5 m of flat the body came to a stones case 5.3 cm
+    ahead, and the front shanks met the case's stones and its wall. Knees backward it lags a
+    little, and a crawl lags (CRAWL_CREEP); from a crawl the robot stands up outward.
+    """
+    forward = False
+    for placed in terrain.placed:
+        if placed.x0 >= x:
+            break
+        seg = placed.segment
+        if isinstance(seg, Doorsill):
+            forward = True
+        elif isinstance(seg, Stairs | Slope):
+            forward = seg.level_change < 0
+        elif isinstance(seg, Sand | Stones):
+            forward = False
+    return REPLAY_CREEP if forward else 0.0
+
+
 def switch_for(terrain: Terrain, target_x: float, lookahead: float = 0.0) -> Configuration | None:
     """The whole-robot configuration a front foot landing at ``target_x`` calls for, if any.
 
@@ -168,10 +196,12 @@ def make_plan(mission: Mission, terrain: Terrain, robot: Robot) -> Plan:
         enter, leave = z0 - sprawl_offset, z1 + sprawl_offset
         # Where the robot goes down onto its wheels: its feet then stand SPREAD beyond the
         # hips, and each shank slopes from a knee out beyond its foot down to it, so a foot
-        # must keep SHANK_EDGE_CLEARANCE from the case ahead and from the last edge behind.
-        # The sprawled feet, moved through the air, may land on the case or the sand.
+        # must keep SHANK_EDGE_CLEARANCE from the case ahead (with the robot as far ahead of
+        # its plan as it may have crept) and from the last edge behind. The sprawled feet,
+        # moved through the air, may land on the case or the sand.
+        creep = creep_ahead(terrain, z0)
         offset = hip_x + SPREAD + SHANK_EDGE_CLEARANCE
-        latest = z0 - offset
+        latest = z0 - offset - creep
         behind = [e.x for e in terrain.edges if e.x < z0 - 1e-9]
         earliest = behind[-1] + offset if behind else -np.inf
         enter = latest if latest >= earliest else 0.5 * (latest + earliest)
@@ -179,7 +209,7 @@ def make_plan(mission: Mission, terrain: Terrain, robot: Robot) -> Plan:
             if enter > x:
                 plan.actions.append(Action("walk", enter))
             plan.actions.append(Action("switch", enter, Configuration.OUTWARD))
-            plan.actions.append(Action("to_sprawling", enter))
+            plan.actions.append(Action("to_sprawling", enter, creep=creep))
             configuration = Configuration.SPRAWLING
         end = min(leave, goal)
         plan.actions.append(Action("crawl", end))
@@ -207,4 +237,12 @@ def make_plan(mission: Mission, terrain: Terrain, robot: Robot) -> Plan:
     return plan
 
 
-__all__ = ["Action", "Plan", "SegmentParams", "make_plan", "switch_for", "walk_params"]
+__all__ = [
+    "Action",
+    "Plan",
+    "SegmentParams",
+    "creep_ahead",
+    "make_plan",
+    "switch_for",
+    "walk_params",
+]

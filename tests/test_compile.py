@@ -10,10 +10,14 @@ from quadc.check import run_checks
 from quadc.compiler import compile_mission
 from quadc.exceptions import CapabilityError
 from quadc.gaits import crawling
-from quadc.gaits.builder import GaitError
+from quadc.gaits.builder import REPLAY_CREEP, GaitError
+from quadc.gaits.climbing import EDGE_MARGIN
+from quadc.gaits.transitions import SPREAD
 from quadc.io.csv import csv_bytes, parse_csv
 from quadc.mission import parse_mission
+from quadc.planner import SHANK_EDGE_CLEARANCE, creep_ahead
 from quadc.summary import configuration_sequence
+from quadc.terrain import Terrain
 from tests.missions import REFERENCE, compiled
 
 
@@ -147,6 +151,81 @@ def test_crawling_wheels_rest_clear_of_the_case_edges(name):
     steps = np.diff(rests)
     assert steps[:-1].min() >= crawling.MIN_CRAWL_STRIDE - 1e-9
     assert steps.max() <= crawling.MAX_CRAWL_STRIDE + 1e-9
+
+
+#: Found in physics (random courses, seed 18): after four stairs down and 1.5 m of flat the
+#: body came to the stones case 5.3 cm ahead of its plan, knees forward.
+STAIRS_DOWN_THEN_STONES = """schema_version: 1
+name: stairs_down_then_stones
+terrain:
+  - {type: flat, length: 1.2}
+  - {type: stairs, steps: 4, rise: -0.068, run: 0.203}
+  - {type: flat, length: 1.5}
+  - {type: stones, length: 1.454, height: 0.048, stone_size: 0.037, seed: 382}
+  - {type: flat, length: 1.5}
+"""
+
+
+@pytest.mark.parametrize(
+    "name, creep", [("stairs_down_then_stones", REPLAY_CREEP), ("sand_stones", 0.0)]
+)
+def test_the_robot_goes_down_onto_its_wheels_allowing_for_its_creep_ahead(name, creep):
+    """Before a stones case the feet stand SHANK_EDGE_CLEARANCE, and the sprawled front feet
+    EDGE_MARGIN, from the case, with the robot as far ahead of its plan as it may have crept:
+    REPLAY_CREEP after stairs down (where it came 5.3 cm ahead, and the front shanks lay on the
+    case's stones and wall), nothing after a sand case, which it leaves knees backward."""
+    if name == "sand_stones":
+        result = compiled(name)
+    else:
+        result = compile_mission(parse_mission(STAIRS_DOWN_THEN_STONES, f"{name}.yaml"))
+        assert result.report.ok
+    traj, robot, terrain = result.trajectory, result.robot, result.terrain
+    xs = np.arange(0.0, terrain.goal_x, 0.001)
+    case = float(xs[terrain.kind_in(xs, ("stones",))][0])
+    assert creep_ahead(terrain, case) == creep
+    (sprawl,) = [a for a in result.plan.actions if a.kind == "to_sprawling"]
+    assert sprawl.creep == creep
+    hip_x = float(robot.legs["LF"].hip_in_base[0])
+    offset = hip_x + SPREAD + SHANK_EDGE_CLEARANCE + creep
+    assert case - sprawl.x == pytest.approx(offset, abs=1e-9)
+    feet = robot.kinematics(traj.base_position, traj.base_quat, traj.joints).feet()[:, :2, 0]
+    sprawled = np.flatnonzero((traj.configuration == "sprawling") & (traj.gait == "stand"))
+    margin = robot.foot_radius + EDGE_MARGIN + creep
+    assert case - feet[sprawled[0]].max() == pytest.approx(margin, abs=1e-6)
+
+
+@pytest.mark.parametrize(
+    "obstacles, creep",
+    [
+        ([], 0.0),
+        (["{type: stairs, steps: 3, rise: -0.1, run: 0.3}"], REPLAY_CREEP),
+        (["{type: slope, length: 1.0, angle_deg: -8}"], REPLAY_CREEP),
+        (["{type: doorsill, height: 0.1, depth: 0.25}"], REPLAY_CREEP),  # stepped off
+        (["{type: slope, length: 1.0, angle_deg: 8}"], 0.0),
+        (
+            [
+                "{type: slope, length: 1.0, angle_deg: -8}",
+                "{type: stairs, steps: 2, rise: 0.1, run: 0.3}",
+            ],
+            0.0,
+        ),
+        (
+            [
+                "{type: slope, length: 1.0, angle_deg: -8}",
+                "{type: sand, length: 0.8, height: 0.05, sink: 0.01}",
+            ],
+            0.0,
+        ),
+        (["{type: slope, length: 1.0, angle_deg: -8}", "{type: gap, width: 0.15}"], REPLAY_CREEP),
+    ],
+)
+def test_the_robot_may_arrive_ahead_of_its_plan_after_it_walked_knees_forward(obstacles, creep):
+    lines = ["schema_version: 1", "terrain:", "  - {type: flat, length: 1.2}"]
+    for obstacle in obstacles:
+        lines += [f"  - {obstacle}", "  - {type: flat, length: 1.5}"]
+    lines += ["  - {type: flat, length: 1.0}"]
+    terrain = Terrain.from_mission(parse_mission("\n".join(lines) + "\n", "c.yaml"))
+    assert creep_ahead(terrain, terrain.goal_x - 0.5) == creep
 
 
 def test_stairs_down_bend_the_knees_forward():

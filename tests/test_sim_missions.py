@@ -138,6 +138,15 @@ FOUND_IN_PHYSICS = {
         "{type: stones, length: 0.854, height: 0.08, stone_size: 0.039, seed: 200}",
         "{type: sand, length: 0.937, height: 0.096, sink: 0.025}",
     ),
+    # Four stairs down and 1.5 m of flat, knees forward: the body came to the stones case
+    # 5.3 cm ahead of its plan, and going down onto its wheels, then moving its feet out, both
+    # front shanks met the case's stones and wall, on both layouts (seed 18). The robot now
+    # sprawls REPLAY_CREEP further back after walking knees forward, and the sprawled front
+    # feet keep that much more from the case.
+    "a_stones_case_after_stairs_down": _course(
+        "{type: stairs, steps: 4, rise: -0.068, run: 0.203}",
+        "{type: stones, length: 1.454, height: 0.048, stone_size: 0.037, seed: 382}",
+    ),
 }
 
 

@@ -323,7 +323,9 @@ def _step_feet(b: GaitBuilder, targets: np.ndarray, where: str, configuration: s
         )
 
 
-def to_sprawling(b: GaitBuilder, where: str, latest: float = math.inf) -> None:
+def to_sprawling(
+    b: GaitBuilder, where: str, latest: float = math.inf, *, creep: float = 0.0
+) -> None:
     """outward_standing → sprawling (Fig. 9), without a foot ever sliding.
 
     The feet step out a little beyond the hips (:data:`SPREAD`), the body goes straight down
@@ -336,6 +338,8 @@ def to_sprawling(b: GaitBuilder, where: str, latest: float = math.inf) -> None:
     A body that walked past ``latest`` (the plan's x: the last steps land where they can)
     first moves back to it on its four feet. Further forward, the sprawled front feet, held
     back by the case's edge, would stand too near their hips to be lifted onto the case.
+    ``creep`` [m]: how far ahead of its plan the robot may be (the planner's
+    :func:`~quadc.planner.creep_ahead`); the sprawled feet keep that much more from an edge.
     """
     if b.stance.configuration != Configuration.OUTWARD.value:
         raise GaitError(where, "sprawling is reached from outward_standing only (Fig. 7)")
@@ -361,12 +365,14 @@ def to_sprawling(b: GaitBuilder, where: str, latest: float = math.inf) -> None:
         reach = SPRAWL_REACH_FRACTION * (geo.thigh + geo.shank)
         want = b.hip_x(leg, x) + geo.end * reach
         # Not over an edge: a foot carried up a case this close to its hip would need the
-        # thigh straight up; the crawl takes the feet onto it, far from the hips.
+        # thigh straight up; the crawl takes the feet onto it, far from the hips. Nor within
+        # the creep more of it: a robot that came down stairs ahead of its plan laid a front
+        # shank on the case's wall.
         foot_x = float(b.stance.feet[leg, 0])
         edges = [e.x for e in b.terrain.edges if (e.x - foot_x) * geo.end > 0]
         if edges:
             nearest = min(edges, key=lambda e: abs(e - foot_x))
-            short = nearest - geo.end * (b.robot.foot_radius + EDGE_MARGIN)
+            short = nearest - geo.end * (b.robot.foot_radius + EDGE_MARGIN + creep)
             want = min(want, short) if geo.end > 0 else max(want, short)
         targets[leg] = b.safe_foot(leg, want, where)
     b.add(feet_in_the_air(b, targets, where, gait="transition"), where)
