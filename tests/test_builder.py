@@ -313,7 +313,8 @@ def test_a_leg_in_the_terrain_is_refused_naming_the_leg(builder):
 def test_a_walking_step_keeps_its_landed_leg_clear_of_a_rim_with_the_robot_off_its_plan():
     """Out of a low sand case, knees backward, the landed shank slants back over the wall: a
     body 3.5 cm behind its plan (the replay's creep) would lay it on the wall, so a walking
-    step lands further out; a transition, which places its feet where it must, does not ask."""
+    step lands further out, further still after a crawl (6.5 cm); a transition, which places
+    its feet where it must, does not ask."""
     from quadc.gaits.builder import (
         _LANDED,
         LANDED_LEG_CLEARANCE,
@@ -321,6 +322,7 @@ def test_a_walking_step_keeps_its_landed_leg_clear_of_a_rim_with_the_robot_off_i
         REPLAY_CREEP,
         LegTerrainError,
     )
+    from quadc.gaits.motion import FeetMove
 
     text = (
         "schema_version: 1\nterrain:\n  - {type: flat, length: 0.1}\n"
@@ -343,3 +345,10 @@ def test_a_walking_step_keeps_its_landed_leg_clear_of_a_rim_with_the_robot_off_i
     out = b.swing_piece(stance, 0, far, gait="walking")
     assert b.leg_clearance(out, [0], _LANDED, -REPLAY_CREEP) >= LEG_TERRAIN_CLEARANCE
     b.swing_piece(stance, 0, near, gait="transition")
+    # Once the robot has crawled it may be CRAWL_CREEP further behind (seed 25: 5.7 cm after
+    # 1.3 m of stones, and a stance shank lay on a sand case's wall for 1.1 s).
+    b.pieces.append(FeetMove(b.stance, {}, gait="crawling"))
+    with pytest.raises(LegTerrainError, match=r"landed at x = 0\.400 m.*6\.5 cm behind its plan"):
+        b.swing_piece(stance, 0, far, gait="walking")
+    further = b.swing_piece(stance, 0, b.foot_on_ground(0, 0.43), gait="walking")
+    assert b.leg_clearance(further, [0], _LANDED, -b.creep_behind()) >= LEG_TERRAIN_CLEARANCE

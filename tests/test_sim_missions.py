@@ -143,6 +143,14 @@ FOUND_IN_PHYSICS = {
     # front shanks met the case's stones and wall, on both layouts (seed 18). The robot now
     # sprawls REPLAY_CREEP further back after walking knees forward, and the sprawled front
     # feet keep that much more from the case.
+    # 1.5 m after 1.3 m of stones the body was 5.7 cm behind its plan (a crawl lags): RF's
+    # shank touched a sand case's near wall as it landed, and LH's, standing, lay on it for
+    # 1.1 s. Landed legs allowed for 3.5 cm; after a crawl they now allow 6.5 cm, as swinging
+    # feet did.
+    "a_landed_leg_at_a_sand_case_after_stones": _course(
+        "{type: stones, length: 1.29, height: 0.04, stone_size: 0.032, seed: 177}",
+        "{type: sand, length: 1.52, height: 0.056, sink: 0.01}",
+    ),
     "a_stones_case_after_stairs_down": _course(
         "{type: stairs, steps: 4, rise: -0.068, run: 0.203}",
         "{type: stones, length: 1.454, height: 0.048, stone_size: 0.037, seed: 382}",

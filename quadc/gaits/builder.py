@@ -1037,14 +1037,15 @@ class GaitBuilder:
 
     def _landed_clear(self, piece: FeetMove, leg: int, where: str) -> FeetMove:
         """The swing, if its leg, landed, keeps ``landed_clearance`` from the terrain, and a
-        walking step's LEG_TERRAIN_CLEARANCE with the robot off its plan by REPLAY_CREEP
-        either way; else a LegTerrainError, so that the walking gait tries the nudged
-        footholds. Transitions and the crawl place their feet where they must."""
+        walking step's LEG_TERRAIN_CLEARANCE with the robot REPLAY_CREEP ahead of its plan
+        and :meth:`creep_behind` behind it; else a LegTerrainError, so that the walking gait
+        tries the nudged footholds. Transitions and the crawl place their feet where they
+        must."""
         if self.landed_clearance <= LEG_TERRAIN_CLEARANCE:
             return piece
         shifts = [0.0]
         if piece.gait in _STEPPING_GAITS:
-            shifts += [-REPLAY_CREEP, REPLAY_CREEP]
+            shifts += [-self.creep_behind(), REPLAY_CREEP]
         for shift in shifts:
             gap = self.leg_clearance(piece, [leg], _LANDED, shift)
             if gap < (LEG_TERRAIN_CLEARANCE if shift else self.landed_clearance):

@@ -106,7 +106,8 @@ def flip_pieces(b: GaitBuilder, stance: Stance, leg: int, where: str) -> list[Pi
     are tried first; each candidate's whole sweep is held against the terrain, first with the
     robot :data:`~quadc.gaits.builder.REPLAY_CREEP` off its plan either way too (after a long
     forward_standing stretch, RF's low sweep met a doorsill's face 5 cm nearer than planned
-    and the robot fell), then as planned.
+    and the robot fell), and CRAWL_CREEP further behind once it has crawled
+    (:meth:`~quadc.gaits.builder.GaitBuilder.creep_behind`), then as planned.
     """
     geo = b.robot.legs[LEGS[leg]]
     height = float(stance.base[2] - stance.feet[leg, 2])
@@ -123,7 +124,7 @@ def flip_pieces(b: GaitBuilder, stance: Stance, leg: int, where: str) -> list[Pi
             sweeps = [p for p in pieces if isinstance(p, JointMove)]
             if all(
                 b.foot_clearance(p, [leg], c) >= FREE_FOOT_CLEARANCE
-                for c in (-REPLAY_CREEP, REPLAY_CREEP)
+                for c in (-b.creep_behind(), REPLAY_CREEP)
                 for p in sweeps
             ):
                 return pieces
