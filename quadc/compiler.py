@@ -30,7 +30,7 @@ from quadc.gaits.transitions import (
     to_sprawling,
 )
 from quadc.gaits.walking import walk_to
-from quadc.mission import Mission, load_mission
+from quadc.mission import Flat, Mission, load_mission
 from quadc.planner import Plan, make_plan, switch_for, walk_params
 from quadc.robot import LEGS, Robot, pitch_quat
 from quadc.terrain import Terrain
@@ -113,12 +113,34 @@ def _switch_rule(b: GaitBuilder, terrain: Terrain):
     A front foot within a thigh's length of stairs or a slope switches the front legs; the
     hind legs switch with them — the whole robot changes configuration, as in the paper — when
     the ground from the hind feet to there is level and free of edges; otherwise (a doorsill
-    still under the hind legs, say) they switch when they themselves come near.
+    still under the hind legs, say) they switch when they themselves come near. Knees that an
+    obstacle ahead wants backward turn as soon as the whole robot stands on the flat before it
+    (``early``), not at the obstacle.
     """
+
+    def early(target_x: float, lookahead: float) -> Configuration | None:
+        """backward_standing once the whole robot stands on the flat before an obstacle that
+        asks for it: the replay creeps ahead knees forward (~2 cm per metre) and a little
+        behind knees backward, and the flips are far from the obstacle's face. After a slope
+        down and 1.5 m of flat, knees forward, the body came to a doorsill 6.5 cm ahead, and
+        a knee flipped backward in front of it met the sill's face: the robot fell."""
+        ahead = next(
+            (p for p in terrain.placed if p.x0 > target_x and not isinstance(p.segment, Flat)),
+            None,
+        )
+        if ahead is None:
+            return None
+        wanted = switch_for(terrain, ahead.x0 - 1e-9, lookahead=1e-6)
+        if wanted is not Configuration.BACKWARD:
+            return None
+        start = float(b.stance.feet[:, 0].min()) - lookahead
+        under = terrain.segment_at(np.linspace(start, target_x, 65))
+        flat = all(k >= 0 and isinstance(terrain.placed[k].segment, Flat) for k in under)
+        return wanted if flat else None
 
     def rule(leg: int, target_x: float, where: str) -> None:
         lookahead = b.robot.legs[LEGS[leg]].thigh
-        wanted = switch_for(terrain, target_x, lookahead=lookahead)
+        wanted = switch_for(terrain, target_x, lookahead=lookahead) or early(target_x, lookahead)
         if wanted is None:
             return
         front = LEGS[leg][1] == "F"

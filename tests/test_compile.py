@@ -228,6 +228,34 @@ def test_the_robot_may_arrive_ahead_of_its_plan_after_it_walked_knees_forward(ob
     assert creep_ahead(terrain, terrain.goal_x - 0.5) == creep
 
 
+def test_the_knees_turn_backward_as_soon_as_the_robot_stands_on_the_flat_before_a_doorsill():
+    """After a slope down the robot walks knees forward, creeping ahead of its plan; before a
+    doorsill it must stand knees backward. It turns them as soon as all four feet stand a
+    thigh past the slope's end, not within a thigh of the sill, where a flipping knee's foot,
+    the body 6.5 cm ahead, met the sill's face (seed 27). Knees backward stay so until a
+    descent (stairs_down's table turns forward at the stairs)."""
+    text = (
+        "schema_version: 1\nterrain:\n  - {type: flat, length: 1.2}\n"
+        "  - {type: slope, length: 1.44, angle_deg: -3.99}\n  - {type: flat, length: 1.5}\n"
+        "  - {type: doorsill, height: 0.171, depth: 0.2}\n  - {type: flat, length: 1.5}\n"
+    )
+    result = compile_mission(parse_mission(text, "slope_then_sill.yaml"))
+    assert result.report.ok
+    traj, robot = result.trajectory, result.robot
+    slope = next(p for p in result.terrain.placed if p.segment.type == "slope")
+    sill = next(p for p in result.terrain.placed if p.segment.type == "doorsill")
+    cfg = traj.configuration
+    row = next(
+        k for k in range(1, traj.n) if cfg[k] == "switching" and cfg[k - 1] == "forward_standing"
+    )
+    feet = robot.kinematics(traj.base_position[[row]], traj.base_quat[[row]], traj.joints[[row]])
+    x = feet.feet()[0, :, 0]
+    thigh = robot.legs["LF"].thigh
+    assert x[2:].min() >= slope.x1 + thigh - 1e-9
+    assert sill.x0 - x[:2].max() > thigh + 0.15  # 0.31 m when it switched at the sill
+    assert configuration_sequence(traj)[-1] == "forward_standing"  # stepped off the sill
+
+
 def test_stairs_down_bend_the_knees_forward():
     result = compiled("stairs_down")
     x = result.trajectory.base_position[:, 0]

@@ -151,6 +151,14 @@ FOUND_IN_PHYSICS = {
         "{type: stones, length: 1.29, height: 0.04, stone_size: 0.032, seed: 177}",
         "{type: sand, length: 1.52, height: 0.056, sink: 0.01}",
     ),
+    # A 4° slope down and 1.5 m of flat, knees forward: the body came to a doorsill 6.5 cm
+    # ahead of its plan, and the knee flips just before it (backward, as a sill asks) brought
+    # RF's foot onto the sill's face; the robot fell (seed 27). The knees now turn backward as
+    # soon as the whole robot stands on the flat.
+    "a_doorsill_after_a_slope_down_and_its_creep": _course(
+        "{type: slope, length: 1.44, angle_deg: -3.99}",
+        "{type: doorsill, height: 0.171, depth: 0.2}",
+    ),
     "a_stones_case_after_stairs_down": _course(
         "{type: stairs, steps: 4, rise: -0.068, run: 0.203}",
         "{type: stones, length: 1.454, height: 0.048, stone_size: 0.037, seed: 382}",
