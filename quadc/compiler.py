@@ -18,7 +18,7 @@ from quadc import __version__
 from quadc.capability import check_capability
 from quadc.check import CheckReport, run_checks
 from quadc.configurations import Configuration, standard_posture
-from quadc.gaits.builder import GaitBuilder
+from quadc.gaits.builder import GaitBuilder, GaitError
 from quadc.gaits.climbing import body_pose
 from quadc.gaits.crawling import crawl_to
 from quadc.gaits.motion import Piece, Stance
@@ -107,7 +107,7 @@ def initial_stance(robot: Robot, terrain: Terrain, mission: Mission) -> Stance:
     return stance
 
 
-def _switch_rule(b: GaitBuilder, terrain: Terrain):
+def _switch_rule(b: GaitBuilder, terrain: Terrain, early_backward: bool = True):
     """Before a foot nears stairs or a slope, bend its knees the way they call for (§III).
 
     A front foot within a thigh's length of stairs or a slope switches the front legs; the
@@ -115,7 +115,7 @@ def _switch_rule(b: GaitBuilder, terrain: Terrain):
     the ground from the hind feet to there is level and free of edges; otherwise (a doorsill
     still under the hind legs, say) they switch when they themselves come near. Knees that an
     obstacle ahead wants backward turn as soon as the whole robot stands on the flat before it
-    (``early``), not at the obstacle.
+    (``early``), not at the obstacle, unless ``early_backward`` is False.
     """
 
     def early(target_x: float, lookahead: float) -> Configuration | None:
@@ -140,7 +140,9 @@ def _switch_rule(b: GaitBuilder, terrain: Terrain):
 
     def rule(leg: int, target_x: float, where: str) -> None:
         lookahead = b.robot.legs[LEGS[leg]].thigh
-        wanted = switch_for(terrain, target_x, lookahead=lookahead) or early(target_x, lookahead)
+        wanted = switch_for(terrain, target_x, lookahead=lookahead)
+        if wanted is None and early_backward:
+            wanted = early(target_x, lookahead)
         if wanted is None:
             return
         front = LEGS[leg][1] == "F"
@@ -166,12 +168,15 @@ def _slope_under(terrain: Terrain, piece: Piece) -> float:
     return float(np.abs(terrain.slope_angle(x)).max())
 
 
-def build_pieces(mission: Mission, terrain: Terrain, robot: Robot, plan: Plan) -> GaitBuilder:
-    """Carry out the plan's actions; the builder holds the pieces."""
+def build_pieces(
+    mission: Mission, terrain: Terrain, robot: Robot, plan: Plan, early_backward: bool = True
+) -> GaitBuilder:
+    """Carry out the plan's actions; the builder holds the pieces. ``early_backward``: see
+    :func:`_switch_rule`."""
     b = GaitBuilder(
         robot, terrain, initial_stance(robot, terrain, mission), mission.limits.stability_margin
     )
-    rule = _switch_rule(b, terrain)
+    rule = _switch_rule(b, terrain, early_backward)
     for action in plan.actions:
         where = f"x = {b.stance.base[0]:.3f} m"
         if action.kind == "walk":
@@ -212,7 +217,15 @@ def compile_mission(
     terrain = Terrain.from_mission(mission)
     check_capability(mission, terrain, robot)
     plan = make_plan(mission, terrain, robot)
-    builder = build_pieces(mission, terrain, robot, plan)
+    try:
+        builder = build_pieces(mission, terrain, robot, plan)
+    except GaitError as err:
+        # The knees turned backward early change where the feet come to the next obstacle;
+        # at the edge of reach (steep stairs after a doorsill) only the other way may fit.
+        try:
+            builder = build_pieces(mission, terrain, robot, plan, early_backward=False)
+        except GaitError:
+            raise err from None
     accel = mission.limits.joint_accel
     friction = mission.limits.friction
     timed = [

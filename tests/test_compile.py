@@ -392,6 +392,14 @@ def test_a_loaded_foot_off_a_stones_case_keeps_its_shank_over_the_largest_stone(
 
 #: Courses the property test (tests/test_capability_property.py) once found infeasible.
 FOUND = {
+    # A doorsill, 1.5 m of flat, then four steep stairs (0.177/0.249 m): with the knees turned
+    # backward as soon as the robot stood on the flat, its feet came to the stairs where RF
+    # could not swing clear from the third tread to the fourth. The compiler then builds the
+    # plan again with the knees turning at the stairs, which fits (seed 28).
+    "steep_stairs_after_a_doorsill": (
+        "{type: doorsill, height: 0.101, depth: 0.318}\n  - {type: flat, length: 1.5}\n"
+        "  - {type: stairs, steps: 4, rise: 0.177, run: 0.249}"
+    ),
     # A short sand case: a steep shank's cylinder reached over the far wall's corner, beside
     # the points the planner sampled straight below it (the corners are checked now).
     "sand_wall_corner": "{type: sand, length: 0.865, height: 0.088, sink: 0.015}",
