@@ -143,8 +143,8 @@ def _coordinates(points: PathPoints) -> np.ndarray:
 
 
 def body_accel(friction: float, slope: float) -> float:
-    """The body's acceleration limit with feet on a slope of ``slope`` [rad] (either way) and
-    friction μ [m/s²]: :data:`BASE_ACCEL` scaled by the share of the friction left after
+    """The body's acceleration limit [m/s²] with its feet on a slope of ``slope`` [rad], up or
+    down, at friction μ: :data:`BASE_ACCEL` scaled by the share of the friction left after
     holding the robot against gravity, (μ cos θ − sin |θ|) / μ, at least
     :data:`BODY_ACCEL_FLOOR` of it."""
     spare = (friction * math.cos(slope) - math.sin(abs(slope))) / friction

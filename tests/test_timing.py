@@ -98,3 +98,23 @@ def test_the_body_accelerates_less_on_a_slope_by_the_friction_left_there():
         assert timed.base_accel == body_accel(friction, slope)
         on_slopes += slope > 0.1
     assert on_slopes > 20
+
+
+def test_the_arc_length_maps_to_sigma_through_its_grid_points_monotonically_and_c1():
+    from quadc.timing import _pchip
+
+    rng = np.random.default_rng(3)
+    x = np.concatenate([[0.0], np.cumsum(rng.uniform(0.001, 0.02, 80))])
+    y = np.concatenate([[0.0], np.cumsum(rng.uniform(0.0, 0.03, 80))])  # flat stretches too
+    assert np.allclose(_pchip(x, y, x), y, rtol=0.0, atol=1e-15)
+    fine = np.linspace(0.0, x[-1], 20001)
+    values = _pchip(x, y, fine)
+    assert np.all(np.diff(values) >= -1e-15)  # never back along the path
+    # The slopes on either side of every inner grid point agree: no jump in the joints' speed.
+    eps = 1e-8
+    inner = x[1:-1]
+    left = (_pchip(x, y, inner) - _pchip(x, y, inner - eps)) / eps
+    right = (_pchip(x, y, inner + eps) - _pchip(x, y, inner)) / eps
+    linear_jump = np.abs(np.diff(np.diff(y) / np.diff(x))).max()  # a linear map's, here
+    assert linear_jump > 1.0
+    assert np.abs(left - right).max() < 1e-3
