@@ -31,7 +31,7 @@ from quadc.gaits.transitions import (
 )
 from quadc.gaits.walking import walk_to
 from quadc.mission import Flat, Mission, load_mission
-from quadc.planner import Plan, make_plan, switch_for, walk_params
+from quadc.planner import Plan, make_plan, segment_configuration, switch_for, walk_params
 from quadc.robot import LEGS, Robot, pitch_quat
 from quadc.terrain import Terrain
 from quadc.timing import Samples, body_accel, retime, time_piece
@@ -130,7 +130,7 @@ def _switch_rule(b: GaitBuilder, terrain: Terrain, early_backward: bool = True):
         )
         if ahead is None:
             return None
-        wanted = switch_for(terrain, ahead.x0 - 1e-9, lookahead=1e-6)
+        wanted = segment_configuration(ahead.segment)
         if wanted is not Configuration.BACKWARD:
             return None
         start = float(b.stance.feet[:, 0].min()) - lookahead

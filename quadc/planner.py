@@ -156,6 +156,16 @@ def creep_ahead(terrain: Terrain, x: float) -> float:
     return REPLAY_CREEP if forward else 0.0
 
 
+def segment_configuration(segment: Segment) -> Configuration | None:
+    """The whole-robot configuration a segment asks for as the robot comes to it: see
+    :func:`switch_for`; None for flat ground, gaps and stones."""
+    if isinstance(segment, Doorsill | Sand):
+        return Configuration.BACKWARD
+    if isinstance(segment, Stairs | Slope):
+        return Configuration.BACKWARD if segment.level_change > 0 else Configuration.FORWARD
+    return None
+
+
 def switch_for(terrain: Terrain, target_x: float, lookahead: float = 0.0) -> Configuration | None:
     """The whole-robot configuration a front foot landing at ``target_x`` calls for, if any.
 
@@ -168,15 +178,13 @@ def switch_for(terrain: Terrain, target_x: float, lookahead: float = 0.0) -> Con
     wrong way overhangs the first riser by up to a thigh's length before the foot reaches it.
     """
     for placed in terrain.placed:
-        seg = placed.segment
-        if isinstance(seg, Doorsill) and placed.x0 - lookahead <= target_x < placed.x0:
-            return Configuration.BACKWARD  # on the sill, the per-leg rule takes over
-        if not isinstance(seg, Stairs | Slope | Sand):
+        wanted = segment_configuration(placed.segment)
+        if wanted is None:
             continue
-        if placed.x0 - lookahead <= target_x < placed.x1:
-            if isinstance(seg, Sand):
-                return Configuration.BACKWARD
-            return Configuration.BACKWARD if seg.level_change > 0 else Configuration.FORWARD
+        # On a doorsill the per-leg rule takes over: it asks only before it.
+        end = placed.x0 if isinstance(placed.segment, Doorsill) else placed.x1
+        if placed.x0 - lookahead <= target_x < end:
+            return wanted
     return None
 
 
@@ -243,6 +251,7 @@ __all__ = [
     "SegmentParams",
     "creep_ahead",
     "make_plan",
+    "segment_configuration",
     "switch_for",
     "walk_params",
 ]
