@@ -8,11 +8,15 @@ For each mission: the wall time of ``compile_mission`` (plan, IK, time law, chec
 ``--profile`` breaks it down), the planned motion's duration, and their ratio — how many
 seconds of motion one second of compiling produces; the same for the whole process, ``quadc
 compile MISSION -o DIR`` run in a fresh interpreter (imports, the check and writing the CSV
-and the MCAP included: the issue's figure); and the motion's duration against two
+and the MCAP included: the issue's figure); and the motion's duration against three
 lower bounds of it: the pure joint-speed bound (Σ over samples of max_j |Δq_j| / v_max, which
-ignores acceleration) and the rest-to-rest bound (each piece of a static gait starts and ends at
+ignores acceleration); the rest-to-rest bound (each piece of a static gait starts and ends at
 rest; per piece, the slowest coordinate's bang-bang time over its travel at the speed and
-acceleration limits, the body's included, at the piece's own body acceleration limit).
+acceleration limits, the body's included, at the piece's own body acceleration limit); and the
+path's own floor, the least duration of any time law along the same path under the joint
+limits alone (``timing.optimal_duration``: no rests between pieces, no body limits, no safety
+factors), printed against the pure bound (``optimal/bound``: what no time law can beat) and as
+the duration over it (``/optimal``: what this time law adds).
 """
 
 from __future__ import annotations
@@ -88,7 +92,8 @@ def main(argv: list[str]) -> None:
     total_motion = total_wall = total_shell = 0.0
     print(
         f"{'mission':<16} {'compile [s]':>11} {'shell [s]':>9} {'motion [s]':>10} "
-        f"{'motion/compile':>14} {'motion/shell':>12} {'/speed bound':>12} {'/rest-to-rest':>13}"
+        f"{'motion/compile':>14} {'motion/shell':>12} {'/speed bound':>12} {'/rest-to-rest':>13} "
+        f"{'optimal/bound':>13} {'/optimal':>8}"
     )
     for path in paths:
         profiler = cProfile.Profile() if profile else None
@@ -106,9 +111,13 @@ def main(argv: list[str]) -> None:
         total_shell += shell
         speed = motion / result.samples.bound
         rest = motion / rest_to_rest_bound(result)
+        optimal = timing.optimal_duration(
+            result.robot, list(result.samples.pieces), result.mission.limits.joint_accel
+        )
         print(
             f"{path.stem:<16} {wall:>11.1f} {shell:>9.1f} {motion:>10.1f} "
-            f"{motion / wall:>13.1f}x {motion / shell:>11.1f}x {speed:>11.2f}x {rest:>12.2f}x"
+            f"{motion / wall:>13.1f}x {motion / shell:>11.1f}x {speed:>11.2f}x {rest:>12.2f}x "
+            f"{optimal / result.samples.bound:>12.2f}x {motion / optimal:>7.2f}x"
         )
         if profiler:
             pstats.Stats(profiler).sort_stats("cumulative").print_stats(25)

@@ -188,25 +188,64 @@ def time_piece(
     # Pieces that move only the body's pitch or height still move joints; guard anyway.
     step = np.maximum(step, 1e-12)
     arc = np.concatenate([[0.0], np.cumsum(step)])
+    speed, accel = _limits(robot, joint_accel, scale, base_accel)
+    v = _path_speeds(q, arc, speed, accel, headroom=0.98)
+    times = _times(arc, v)
+    return TimedPiece(piece, sigma, arc, times, v, float(times[-1]), base_accel)
+
+
+def _path_speeds(
+    q: np.ndarray, arc: np.ndarray, speed: np.ndarray, accel: np.ndarray, headroom: float
+) -> np.ndarray:
+    """The fastest path speed λ̇ (M,) along the path ``q`` (M, K) at arc lengths ``arc``
+    (M,), rest to rest, under the coordinates' ``speed`` and ``accel`` limits (K,), at most
+    ``headroom`` of the velocity limit curve."""
     d1 = np.gradient(q, arc, axis=0)
     d2 = np.gradient(d1, arc, axis=0)
-    speed, accel = _limits(robot, joint_accel, scale, base_accel)
     a1 = np.maximum(np.abs(d1), 1e-12)
     a2 = np.abs(d2)
     # Velocity limit curve: speed, and the curvature term alone, at every grid point.
     vlc = np.minimum((speed / a1).min(axis=1), np.sqrt(accel / np.maximum(a2, 1e-12)).min(axis=1))
-    x_max = (0.98 * vlc) ** 2
+    x_max = (headroom * vlc) ** 2
     # Path acceleration bound at x = λ̇²: |q_k' u + q_k'' x| <= a_k for every coordinate holds
     # when |u| <= min_k (a_k - |q_k''| x) / |q_k'|. Only coordinates that move matter: under the
     # velocity limit curve a_k - |q_k''| x >= 4 % of a_k, so a coordinate with a tiny slope
     # never binds.
     moving = a1 >= 1e-3 * a1.max(axis=1, keepdims=True)
-    step = np.diff(arc)
-    x = _passes(x_max, accel / a1, a2 / a1, moving, step)
-    v = np.sqrt(x)
-    dt = 2.0 * step / np.maximum(v[1:] + v[:-1], 1e-12)
-    times = np.concatenate([[0.0], np.cumsum(dt)])
-    return TimedPiece(piece, sigma, arc, times, v, float(times[-1]), base_accel)
+    return np.sqrt(_passes(x_max, accel / a1, a2 / a1, moving, np.diff(arc)))
+
+
+def _times(arc: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Time (M,) at the grid points of a path travelled at speeds ``v`` (constant path
+    acceleration between them), 0 at the start [s]."""
+    dt = 2.0 * np.diff(arc) / np.maximum(v[1:] + v[:-1], 1e-12)
+    return np.concatenate([[0.0], np.cumsum(dt)])
+
+
+def optimal_duration(robot: Robot, timed: list[TimedPiece], joint_accel: float) -> float:
+    """The least duration of any time law along the same path under the joint limits alone
+    [s]: the pieces' grids joined into one joint-space path, timed with the URDF speed limit
+    and ``joint_accel`` at full value, at rest only at its two ends.
+
+    A floor for the path, not for the time law: the table's own time law adds the rests
+    between pieces, the safety factors for the sampled differences and the body's limits.
+    Where two pieces meet at an angle in joint space (a body shift, then a leg's swing) no
+    time law passes without stopping; on the grid the passes slow there to what the
+    curvature across one grid step allows, a little faster than a stop, so the figure errs
+    low.
+    """
+    paths = [t.piece.evaluate(robot, t.sigma).joints for t in timed if t.duration > 0.0]
+    if not paths:
+        return 0.0
+    q = np.concatenate([paths[0]] + [p[1:] for p in paths[1:]])
+    step = np.linalg.norm(np.diff(q, axis=0), axis=1)
+    q = q[np.concatenate([[True], step > 1e-9])]  # a grid point twice would be a kink
+    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(q, axis=0), axis=1))])
+    if arc[-1] == 0.0:
+        return 0.0
+    accel = np.full(12, joint_accel)
+    v = _path_speeds(q, arc, robot.velocity_limit, accel, headroom=1.0)
+    return float(_times(arc, v)[-1])
 
 
 @njit(cache=True)
@@ -460,6 +499,7 @@ __all__ = [
     "body_accel",
     "limit_excess",
     "limit_ratios",
+    "optimal_duration",
     "retime",
     "sample",
     "time_piece",

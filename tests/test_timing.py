@@ -17,6 +17,7 @@ from quadc.timing import (
     body_accel,
     limit_excess,
     limit_ratios,
+    optimal_duration,
     retime,
     sample,
     time_piece,
@@ -118,3 +119,52 @@ def test_the_arc_length_maps_to_sigma_through_its_grid_points_monotonically_and_
     linear_jump = np.abs(np.diff(np.diff(y) / np.diff(x))).max()  # a linear map's, here
     assert linear_jump > 1.0
     assert np.abs(left - right).max() < 1e-3
+
+
+def _bang_bang(travel: float, speed: float, accel: float) -> float:
+    """Least rest-to-rest time of one coordinate over ``travel`` [s]."""
+    if travel >= speed * speed / accel:
+        return travel / speed + speed / accel
+    return 2.0 * math.sqrt(travel / accel)
+
+
+def test_the_optimal_duration_stops_only_where_the_path_turns():
+    from quadc.gaits.motion import JointMove
+
+    result = compiled("gap")
+    robot, accel = result.robot, result.mission.limits.joint_accel
+    speed = float(robot.velocity_limit[1])
+    stance = result.samples.pieces[0].piece.start
+    q0 = stance.solve(robot)
+
+    def move(start, q_start, joint, travel):
+        q = q_start.copy()
+        q[joint] += travel
+        piece = JointMove(
+            start, q, start.feet, start.knees, gait="transition", start_joints=q_start
+        )
+        return time_piece(robot, piece, accel), q
+
+    first, q1 = move(stance, q0, 1, 0.5)
+    on, _ = move(first.piece.end, q1, 1, 0.5)  # the same joint on, the same way
+    turn, _ = move(first.piece.end, q1, 2, 0.5)  # another joint: a right angle
+    alone = _bang_bang(0.5, speed, accel)
+    assert optimal_duration(robot, [first], accel) == pytest.approx(alone, rel=0.01)
+    # Straight on, no stop at the junction; around the corner, one (the grid errs a little
+    # fast there).
+    assert optimal_duration(robot, [first, on], accel) == pytest.approx(
+        _bang_bang(1.0, speed, accel), rel=0.01
+    )
+    assert 0.95 * 2 * alone <= optimal_duration(robot, [first, turn], accel) <= 2 * alone
+    # The time law stops between pieces in any case, and keeps its safety factors.
+    assert first.duration + turn.duration > optimal_duration(robot, [first, turn], accel)
+
+
+@pytest.mark.parametrize("name", ["gap", "slopes"])
+def test_a_table_lies_between_its_paths_optimal_duration_and_the_pure_speed_bound(name):
+    result = compiled(name)
+    samples = result.samples
+    optimal = optimal_duration(
+        result.robot, list(samples.pieces), result.mission.limits.joint_accel
+    )
+    assert samples.bound < optimal < result.trajectory.duration
