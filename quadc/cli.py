@@ -423,7 +423,7 @@ def check_command(table: str, mission_file: str, as_json: bool) -> None:
     terrain = Terrain.from_mission(mission)
     busy = err.status(f"checking {traj.n} samples") if err.is_terminal else nullcontext()
     with busy:
-        result = run_checks(traj, terrain, robot, mission.limits)
+        result = run_checks(traj, terrain, robot, mission.limits, fork=True)
     if as_json:
         print_json(result.to_json())
     else:

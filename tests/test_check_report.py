@@ -96,3 +96,37 @@ def test_every_kind_has_a_check() -> None:
     modules = (joints, stability, torque, collision, slip, contact)
     assert sorted(k for m in modules for k in m.KINDS) == sorted(KINDS)
     assert list(CHECKS) == ["joints", "stability", "torque", "collision", "slip", "contact"]
+
+
+def test_forked_on_a_long_table_some_checks_run_in_another_process_and_report_alike(
+    monkeypatch,
+):
+    import os
+
+    import quadc.check as check
+    from quadc.check import CheckContext, report
+    from quadc.check.violation import CheckResult
+    from tests.missions import compiled
+
+    result = compiled("gap")
+    assert result.trajectory.n >= check.ALONGSIDE_SAMPLES
+
+    def context() -> CheckContext:
+        return CheckContext(result.trajectory, result.terrain, result.robot, result.mission.limits)
+
+    forked = report(context(), fork=True)
+    in_turn = report(context())
+    assert forked.ok == in_turn.ok and forked.violations == in_turn.violations
+    assert list(forked.series) == list(in_turn.series)  # the checks' order kept
+    assert list(forked.summary) == list(in_turn.summary)
+    for name, curve in forked.series.items():
+        # The statics QP warm-starts from the last solve in this process: ~1e-11 apart.
+        assert np.allclose(curve, in_turn.series[name], rtol=0.0, atol=1e-9), name
+    # Which checks ran where.
+    monkeypatch.setattr(check, "ALONGSIDE_SAMPLES", 0)
+    pid = {name: (lambda _ctx: CheckResult(summary={"pid": os.getpid()})) for name in CHECKS}
+    ran = {}
+    for name in CHECKS:
+        ran[name] = report(context(), {name: pid[name]}, fork=True).summary["pid"]
+    for name in CHECKS:
+        assert (ran[name] != os.getpid()) == (name in check.ALONGSIDE), name

@@ -23,6 +23,7 @@ prints (DESIGN §5).
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
@@ -33,6 +34,7 @@ import numpy as np
 from quadc.check import collision, contact, joints, slip, stability, torque
 from quadc.check.context import CheckContext
 from quadc.check.violation import KINDS, CheckResult, Violation
+from quadc.io.background import Background
 from quadc.limits import DEFAULT_THRESHOLDS, Thresholds
 from quadc.robot import Robot
 from quadc.terrain import Terrain
@@ -47,6 +49,13 @@ CHECKS: Mapping[str, Callable[[CheckContext], CheckResult]] = {
     "slip": slip.check,
     "contact": contact.check,
 }
+
+#: Checks that :func:`run_checks` with ``fork`` runs in a forked process while this one runs
+#: the others, on a table of at least :data:`ALONGSIDE_SAMPLES` samples: the collision
+#: distances and the light checks, about as much work as the torque check's statics QP
+#: (course: about 0.6 s each). The report is the same either way.
+ALONGSIDE = ("stability", "collision", "slip", "contact")
+ALONGSIDE_SAMPLES = 5000
 
 
 def _json_value(value: Any) -> Any:
@@ -94,14 +103,30 @@ class CheckReport:
 
 
 def report(
-    ctx: CheckContext, checks: Mapping[str, Callable[[CheckContext], CheckResult]] = CHECKS
+    ctx: CheckContext,
+    checks: Mapping[str, Callable[[CheckContext], CheckResult]] = CHECKS,
+    *,
+    fork: bool = False,
 ) -> CheckReport:
-    """Run checks on a context and gather their results into one report."""
+    """Run checks on a context and gather their results into one report; with ``fork``, on a
+    long table, the checks of :data:`ALONGSIDE` run in a forked process meanwhile."""
+    alongside = ALONGSIDE if fork and ctx.n >= ALONGSIDE_SAMPLES else ()
+    background = Background(
+        {name: functools.partial(f, ctx) for name, f in checks.items() if name in alongside}
+    )
+    results: dict[str, CheckResult] = {}
+    try:
+        for name, function in checks.items():
+            if name not in alongside:
+                results[name] = function(ctx)
+        results.update(background.result())
+    finally:
+        background.cancel()
     violations: list[Violation] = []
     summary: dict[str, Any] = {}
     series: dict[str, np.ndarray] = {"time": ctx.time}
-    for function in checks.values():
-        result = function(ctx)
+    for name in checks:
+        result = results[name]
         violations += result.violations
         summary.update(result.summary)
         series.update(result.series)
@@ -122,6 +147,8 @@ def run_checks(
     terrain: Terrain,
     robot: Robot,
     thresholds: Thresholds = DEFAULT_THRESHOLDS,
+    *,
+    fork: bool = False,
 ) -> CheckReport:
     """Check a table on a terrain with a robot.
 
@@ -130,14 +157,19 @@ def run_checks(
         terrain: the terrain it runs on (the mission's).
         robot: the robot it drives (its URDF limits are the joint limits).
         thresholds: check thresholds, the mission's ``limits``.
+        fork: run some checks in a forked process meanwhile (:data:`ALONGSIDE`; ``quadc
+            check`` does, on two cores): the same report, sooner. Not for a program whose
+            other threads a fork would leave behind.
 
     Returns:
         The report; ``report.ok`` is the verdict.
     """
-    return report(CheckContext(trajectory, terrain, robot, thresholds))
+    return report(CheckContext(trajectory, terrain, robot, thresholds), fork=fork)
 
 
 __all__ = [
+    "ALONGSIDE",
+    "ALONGSIDE_SAMPLES",
     "CHECKS",
     "CheckContext",
     "CheckReport",
