@@ -16,7 +16,10 @@ acceleration limits, the body's included, at the piece's own body acceleration l
 path's own floor, the least duration of any time law along the same path under the joint
 limits alone (``timing.optimal_duration``: no rests between pieces, no body limits, no safety
 factors), printed against the pure bound (``optimal/bound``: what no time law can beat) and as
-the duration over it (``/optimal``: what this time law adds).
+the duration over it (``/optimal``: what this time law adds). Last, ``blended/bound``: the
+same with each piece timed on its own, starting and ending at full speed, as if the corners
+between a static gait's pieces (a body shift, then a swing) cost nothing — what a gait whose
+phases overlap could reach.
 """
 
 from __future__ import annotations
@@ -93,7 +96,7 @@ def main(argv: list[str]) -> None:
     print(
         f"{'mission':<16} {'compile [s]':>11} {'shell [s]':>9} {'motion [s]':>10} "
         f"{'motion/compile':>14} {'motion/shell':>12} {'/speed bound':>12} {'/rest-to-rest':>13} "
-        f"{'optimal/bound':>13} {'/optimal':>8}"
+        f"{'optimal/bound':>13} {'/optimal':>8} {'blended/bound':>13}"
     )
     for path in paths:
         profiler = cProfile.Profile() if profile else None
@@ -111,13 +114,14 @@ def main(argv: list[str]) -> None:
         total_shell += shell
         speed = motion / result.samples.bound
         rest = motion / rest_to_rest_bound(result)
-        optimal = timing.optimal_duration(
-            result.robot, list(result.samples.pieces), result.mission.limits.joint_accel
-        )
+        pieces, accel = list(result.samples.pieces), result.mission.limits.joint_accel
+        optimal = timing.optimal_duration(result.robot, pieces, accel)
+        blended = timing.optimal_duration(result.robot, pieces, accel, blended=True)
+        bound = result.samples.bound
         print(
             f"{path.stem:<16} {wall:>11.1f} {shell:>9.1f} {motion:>10.1f} "
             f"{motion / wall:>13.1f}x {motion / shell:>11.1f}x {speed:>11.2f}x {rest:>12.2f}x "
-            f"{optimal / result.samples.bound:>12.2f}x {motion / optimal:>7.2f}x"
+            f"{optimal / bound:>12.2f}x {motion / optimal:>7.2f}x {blended / bound:>12.2f}x"
         )
         if profiler:
             pstats.Stats(profiler).sort_stats("cumulative").print_stats(25)

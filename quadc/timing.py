@@ -195,11 +195,16 @@ def time_piece(
 
 
 def _path_speeds(
-    q: np.ndarray, arc: np.ndarray, speed: np.ndarray, accel: np.ndarray, headroom: float
+    q: np.ndarray,
+    arc: np.ndarray,
+    speed: np.ndarray,
+    accel: np.ndarray,
+    headroom: float,
+    rest: bool = True,
 ) -> np.ndarray:
     """The fastest path speed λ̇ (M,) along the path ``q`` (M, K) at arc lengths ``arc``
-    (M,), rest to rest, under the coordinates' ``speed`` and ``accel`` limits (K,), at most
-    ``headroom`` of the velocity limit curve."""
+    (M,), rest to rest (or not, see :func:`_passes`), under the coordinates' ``speed`` and
+    ``accel`` limits (K,), at most ``headroom`` of the velocity limit curve."""
     d1 = np.gradient(q, arc, axis=0)
     d2 = np.gradient(d1, arc, axis=0)
     a1 = np.maximum(np.abs(d1), 1e-12)
@@ -212,7 +217,7 @@ def _path_speeds(
     # velocity limit curve a_k - |q_k''| x >= 4 % of a_k, so a coordinate with a tiny slope
     # never binds.
     moving = a1 >= 1e-3 * a1.max(axis=1, keepdims=True)
-    return np.sqrt(_passes(x_max, accel / a1, a2 / a1, moving, np.diff(arc)))
+    return np.sqrt(_passes(x_max, accel / a1, a2 / a1, moving, np.diff(arc), rest))
 
 
 def _times(arc: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -222,7 +227,9 @@ def _times(arc: np.ndarray, v: np.ndarray) -> np.ndarray:
     return np.concatenate([[0.0], np.cumsum(dt)])
 
 
-def optimal_duration(robot: Robot, timed: list[TimedPiece], joint_accel: float) -> float:
+def optimal_duration(
+    robot: Robot, timed: list[TimedPiece], joint_accel: float, *, blended: bool = False
+) -> float:
     """The least duration of any time law along the same path under the joint limits alone
     [s]: the pieces' grids joined into one joint-space path, timed with the URDF speed limit
     and ``joint_accel`` at full value, at rest only at its two ends.
@@ -233,26 +240,47 @@ def optimal_duration(robot: Robot, timed: list[TimedPiece], joint_accel: float) 
     time law passes without stopping; on the grid the passes slow there to what the
     curvature across one grid step allows, a little faster than a stop, so the figure errs
     low.
+
+    ``blended``: each piece timed on its own, starting and ending as fast as its own path
+    allows, as if the corners between pieces cost nothing. No path with those corners can
+    do it; it is the floor of a gait whose phases overlap so that it passes them at speed.
     """
     paths = [t.piece.evaluate(robot, t.sigma).joints for t in timed if t.duration > 0.0]
+    accel = np.full(12, joint_accel)
+    if blended:
+        return sum(_optimal(q, robot.velocity_limit, accel, rest=False) for q in paths)
     if not paths:
         return 0.0
-    q = np.concatenate([paths[0]] + [p[1:] for p in paths[1:]])
+    return _optimal(
+        np.concatenate([paths[0]] + [p[1:] for p in paths[1:]]),
+        robot.velocity_limit,
+        accel,
+        rest=True,
+    )
+
+
+def _optimal(q: np.ndarray, speed: np.ndarray, accel: np.ndarray, rest: bool) -> float:
+    """Least duration along the joint path ``q`` (M, 12) [s] (:func:`optimal_duration`)."""
     step = np.linalg.norm(np.diff(q, axis=0), axis=1)
     q = q[np.concatenate([[True], step > 1e-9])]  # a grid point twice would be a kink
-    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(q, axis=0), axis=1))])
-    if arc[-1] == 0.0:
+    if q.shape[0] < 2:
         return 0.0
-    accel = np.full(12, joint_accel)
-    v = _path_speeds(q, arc, robot.velocity_limit, accel, headroom=1.0)
+    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(q, axis=0), axis=1))])
+    v = _path_speeds(q, arc, speed, accel, headroom=1.0, rest=rest)
     return float(_times(arc, v)[-1])
 
 
 @njit(cache=True)
 def _passes(
-    x_max: np.ndarray, a: np.ndarray, b: np.ndarray, moving: np.ndarray, step: np.ndarray
+    x_max: np.ndarray,
+    a: np.ndarray,
+    b: np.ndarray,
+    moving: np.ndarray,
+    step: np.ndarray,
+    rest: bool = True,
 ) -> np.ndarray:
-    """Forward (accelerate) and backward (brake) passes over the grid, rest at both ends.
+    """Forward (accelerate) and backward (brake) passes over the grid, at rest at both ends
+    (else as fast as the velocity limit curve lets it start and end).
 
     x = λ̇² at the grid points; between points the path acceleration u is constant, so
     x₊ = x + 2 u Δλ, with |u| <= min_k (A_k - B_k x) over the ``moving`` coordinates at the
@@ -269,12 +297,16 @@ def _passes(
 
     n = x_max.size
     x = np.zeros(n)
+    if not rest:
+        x[0] = x_max[0]
     for i in range(n - 1):
         x[i + 1] = min(x_max[i + 1], x[i] + 2.0 * step[i] * room(i, x[i]))
-    x[-1] = 0.0
+    if rest:
+        x[-1] = 0.0
     for i in range(n - 2, -1, -1):
         x[i] = min(x[i], x[i + 1] + 2.0 * step[i] * room(i + 1, x[i + 1]))
-    x[0] = 0.0
+    if rest:
+        x[0] = 0.0
     return x
 
 

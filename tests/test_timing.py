@@ -158,13 +158,17 @@ def test_the_optimal_duration_stops_only_where_the_path_turns():
     assert 0.95 * 2 * alone <= optimal_duration(robot, [first, turn], accel) <= 2 * alone
     # The time law stops between pieces in any case, and keeps its safety factors.
     assert first.duration + turn.duration > optimal_duration(robot, [first, turn], accel)
+    # Blended, a piece starts and ends at full speed: travel / speed, corner or not.
+    for pair in ([first, on], [first, turn]):
+        blended = optimal_duration(robot, pair, accel, blended=True)
+        assert blended == pytest.approx(1.0 / speed, rel=0.01)
 
 
 @pytest.mark.parametrize("name", ["gap", "slopes"])
-def test_a_table_lies_between_its_paths_optimal_duration_and_the_pure_speed_bound(name):
+def test_a_table_lies_above_its_paths_optimal_durations_and_the_pure_speed_bound(name):
     result = compiled(name)
     samples = result.samples
-    optimal = optimal_duration(
-        result.robot, list(samples.pieces), result.mission.limits.joint_accel
-    )
-    assert samples.bound < optimal < result.trajectory.duration
+    accel = result.mission.limits.joint_accel
+    optimal = optimal_duration(result.robot, list(samples.pieces), accel)
+    blended = optimal_duration(result.robot, list(samples.pieces), accel, blended=True)
+    assert samples.bound < blended < optimal < result.trajectory.duration
