@@ -13,7 +13,7 @@ over the support triangle of the three other feet at every point of that motion.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from functools import cached_property
 
@@ -269,6 +269,7 @@ class GaitBuilder:
         self.terrain = terrain
         self.stance = stance
         self.pieces: list[Piece] = []
+        self._no_crawl = 0  # pieces[:_no_crawl] are known not to crawl (see creep_behind)
         self.margin = margin + PLAN_MARGIN_EXTRA
         self.events: list[tuple[float, str]] = []  # (body x, what) for the plan summary
         #: Least gap a landed leg keeps to the terrain [m] (see LANDED_LEG_CLEARANCE); the
@@ -341,6 +342,7 @@ class GaitBuilder:
     def undo(self, mark: tuple[int, Stance, int]) -> None:
         """Take back every piece and event added since ``mark``."""
         del self.pieces[mark[0] :], self.events[mark[2] :]
+        self._no_crawl = min(self._no_crawl, mark[0])
         self.stance = mark[1]
 
     def add(self, piece: Piece, where: str = "") -> Piece:
@@ -410,16 +412,26 @@ class GaitBuilder:
         the case (and while crawling, the largest stone up to :data:`CRAWL_SHANK_LAG` behind
         then counts too); over sand, its surface where the feet sink (and the walls' rims).
         """
+        return self.leg_gaps_off_plan(piece, legs, sigma, (shift,))[0]
+
+    def leg_gaps_off_plan(
+        self, piece: Piece, legs: Iterable[int], sigma: np.ndarray, shifts: Sequence[float]
+    ) -> np.ndarray:
+        """:meth:`leg_gaps` with the robot moved along x by each of ``shifts`` [m] (S, L)."""
         kin, _ = self._kinematics(piece, sigma)
         leg_list = list(legs)
         if not leg_list:
-            return np.zeros(0)
+            return np.zeros((len(shifts), 0))
         names = [LEGS[leg] for leg in leg_list]
         hip = np.concatenate([kin.positions[f"{name}_THIGH"] for name in names])
         knee = np.concatenate([kin.positions[f"{name}_SHANK"] for name in names])
         foot = np.concatenate([kin.positions[f"{name}_FOOT"] for name in names])
-        if shift:
-            hip, knee, foot = (p + np.array([shift, 0.0, 0.0]) for p in (hip, knee, foot))
+        # Every shift's copy of the legs after the other's: S × L units of M points each.
+        hip, knee, foot = (
+            np.concatenate([p + np.array([shift, 0.0, 0.0]) if shift else p for shift in shifts])
+            for p in (hip, knee, foot)
+        )
+        units = len(shifts) * len(leg_list)
         s = np.linspace(0.0, 1.0, 7)[None, :, None]
         shank_end = 1.0 - self.robot.foot_radius / self.robot.legs["LF"].shank
         thigh = hip[:, None] + s * (knee - hip)[:, None]
@@ -430,10 +442,10 @@ class GaitBuilder:
         # it, its shank slanting back over the stones — must clear the largest stone, as the
         # checker and the physics hold it. In a sand case the sand a foot sinks into: the
         # end of its shank sinks with it.
-        loaded = piece.flags(sigma)[0][:, leg_list].T.ravel()
+        loaded = np.tile(piece.flags(sigma)[0][:, leg_list].T.ravel(), len(shifts))
         foot_off_stones = ~self.terrain.kind_in(foot[:, 0], ("stones",))
         stones_count = np.repeat(loaded & foot_off_stones, s.shape[1])
-        worst = np.full(len(leg_list), np.inf)
+        worst = np.full(units, np.inf)
         for samples, radius, strict_shank in (
             (thigh, THIGH_RADIUS, None),
             (shank, SHANK_RADIUS, stones_count),
@@ -458,7 +470,7 @@ class GaitBuilder:
                 )
                 under = np.where(floor, self.terrain.height(xs), under)
             under = under.reshape(du.size, -1).max(axis=0)
-            gap = (flat[:, 2] - radius - under).reshape(len(leg_list), -1)
+            gap = (flat[:, 2] - radius - under).reshape(units, -1)
             worst = np.minimum(worst, gap.min(axis=1))
         # The edges' corners against the link's cylinder in the x–z plane: beside a steep
         # link, a wall's corner comes nearer than the samples straight below show.
@@ -469,8 +481,8 @@ class GaitBuilder:
                 (knee, knee + shank_end * (foot - knee), SHANK_RADIUS),
             ):
                 gap = _segment_point_distance(a[:, [0, 2]], b[:, [0, 2]], corners) - radius
-                worst = np.minimum(worst, gap.reshape(len(leg_list), -1).min(axis=1))
-        return worst
+                worst = np.minimum(worst, gap.reshape(units, -1).min(axis=1))
+        return worst.reshape(len(shifts), len(leg_list))
 
     def _kinematics(self, piece: Piece, sigma: np.ndarray) -> tuple[Kinematics, np.ndarray]:
         """Link poses and CoM (M, 3) along a piece at one of the planner's σ grids, kept on
@@ -1032,8 +1044,13 @@ class GaitBuilder:
     def creep_behind(self) -> float:
         """How far behind its plan the replay may be by now [m]: REPLAY_CREEP, and CRAWL_CREEP
         more once the robot has crawled."""
-        crawled = any(p.gait == "crawling" for p in self.pieces)
-        return REPLAY_CREEP + (CRAWL_CREEP if crawled else 0.0)
+        # Pieces are only appended, and taken back from the end (undo): the pieces known not
+        # to crawl stay so, and only those added since need a look.
+        for piece in self.pieces[self._no_crawl :]:
+            if piece.gait == "crawling":
+                return REPLAY_CREEP + CRAWL_CREEP
+            self._no_crawl += 1
+        return REPLAY_CREEP
 
     def _landed_clear(self, piece: FeetMove, leg: int, where: str) -> FeetMove:
         """The swing, if its leg, landed, keeps ``landed_clearance`` from the terrain, and a
@@ -1046,8 +1063,8 @@ class GaitBuilder:
         shifts = [0.0]
         if piece.gait in _STEPPING_GAITS:
             shifts += [-self.creep_behind(), REPLAY_CREEP]
-        for shift in shifts:
-            gap = self.leg_clearance(piece, [leg], _LANDED, shift)
+        gaps = self.leg_gaps_off_plan(piece, [leg], _LANDED, shifts)[:, 0]
+        for shift, gap in zip(shifts, gaps.tolist(), strict=True):
             if gap < (LEG_TERRAIN_CLEARANCE if shift else self.landed_clearance):
                 off = f" {_off_plan(shift)}" if shift else ""
                 raise LegTerrainError(
