@@ -128,7 +128,21 @@ class Piece:
     def flags(self, sigma: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Loaded feet (M, 4) and body resting (M,) at σ: a moving foot is loaded only at the
         ends where it touches (σ = 0, 1); the body rests in between only if it rests at both.
+
+        Remembered, read-only, for the small σ grids the planner asks for again and again.
         """
+        if sigma.shape[0] > _MEMO_POINTS:
+            return self._flags(sigma)
+        memo = self.__dict__.setdefault("_flags_memo", {})
+        key = sigma.tobytes()
+        if key not in memo:
+            contacts, body = self._flags(sigma)
+            contacts.flags.writeable = False
+            body.flags.writeable = False
+            memo[key] = contacts, body
+        return memo[key]
+
+    def _flags(self, sigma: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         moving = self.moving
         m = sigma.shape[0]
         contacts = np.tile(self.start.contacts & ~moving, (m, 1))
