@@ -352,3 +352,42 @@ def test_a_walking_step_keeps_its_landed_leg_clear_of_a_rim_with_the_robot_off_i
         b.swing_piece(stance, 0, far, gait="walking")
     further = b.swing_piece(stance, 0, b.foot_on_ground(0, 0.43), gait="walking")
     assert b.leg_clearance(further, [0], _LANDED, -b.creep_behind()) >= LEG_TERRAIN_CLEARANCE
+
+
+def test_a_nudged_foothold_past_the_steps_reach_is_tried_at_the_reach(monkeypatch):
+    """Out of a low sand case, knees backward, the foothold by the wall would lay the landed
+    shank on it with the robot 3.5 cm behind its plan, and the first nudge forward is past the
+    step's reach: the farthest foothold within reach is tried next, and keeps clear. Before,
+    every nudge was skipped and the relaxed search (no creep allowed for) landed the foot by
+    the wall: with body shifts a few millimetres deeper, a_landed_leg_at_a_sand_case_after_stones'
+    RF was 1 cm short of its nudge, and its shank lay on the case's far wall for 2 s in
+    physics."""
+    from quadc.gaits import walking
+    from quadc.gaits.builder import _LANDED, LEG_TERRAIN_CLEARANCE, REPLAY_CREEP
+    from quadc.gaits.climbing import foothold_intervals
+
+    text = (
+        "schema_version: 1\nterrain:\n  - {type: flat, length: 0.1}\n"
+        "  - {type: sand, length: 0.2, height: 0.046, sink: 0.0}\n"
+        "  - {type: flat, length: 1.0}\n"
+    )
+    b = _builder_on(text)
+    feet = b.stance.feet.copy()
+    feet[0] = b.foot_on_ground(0, 0.25)  # LF in the case, its far wall at x = 0.3
+    b.stance = b.stance.with_(feet=feet)
+    intervals = foothold_intervals(b.terrain, b.robot)
+    tried: list[float] = []
+    step_to = walking._step_to
+
+    def recorded(builder, leg, target_x, *args):
+        tried.append(target_x)
+        return step_to(builder, leg, target_x, *args)
+
+    monkeypatch.setattr(walking, "_step_to", recorded)
+    params = walking.WalkParams(stride=0.25, max_step=0.15)  # reach: x = 0.40
+    next_x = 0.375 - b.hip_x(0, 0.0)  # LF's hip over the first foothold past the wall
+    walking._step(b, 0, intervals, next_x, params, False, None)
+    assert tried == pytest.approx([0.375, 0.40])  # +0.04 (0.415) is past the reach
+    assert b.stance.feet[0, 0] == pytest.approx(0.40)
+    landed = b.pieces[-1]
+    assert b.leg_clearance(landed, [0], _LANDED, -REPLAY_CREEP) >= LEG_TERRAIN_CLEARANCE

@@ -180,14 +180,22 @@ def _step(
         raise GaitError(where, f"no safe foothold within {params.max_step:.2f} m")
 
     def near() -> None:
-        """The step to the chosen foothold, or else to the first nudged one that works."""
+        """The step to the chosen foothold, or else to the first nudged one that works (a
+        nudge past the step's reach tries the farthest foothold within it instead)."""
         first: GaitError | None = None
+        tried: list[float] = []
         for nudge in FOOTHOLD_NUDGES:
             target_x = chosen + nudge
+            if nudge > 0 and target_x > current + params.max_step:
+                # Past the step's reach: the farthest foothold within it, once.
+                target_x = current + params.max_step
             if nudge and not any(x0 <= target_x <= x1 for x0, x1 in intervals):
                 continue
             if nudge and not current - 0.01 <= target_x <= current + params.max_step:
                 continue
+            if any(abs(target_x - x) < 1e-6 for x in tried):
+                continue
+            tried.append(target_x)
             mark = b.mark()
             try:
                 _step_to(b, leg, target_x, params, knee_rule, before_swing, where)
