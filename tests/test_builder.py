@@ -179,6 +179,7 @@ def test_a_foot_climbing_a_face_rises_back_from_it_when_the_curve_comes_near():
     with pytest.raises(LegTerrainError, match=r"landed at x = 0.470 m, would stand 11.8 mm"):
         b.swing_piece(stance, 0, target, gait="walking")
     b.landed_clearance = LEG_TERRAIN_CLEARANCE  # as the walking gait does where none does
+    b.creep_checks = False
     piece = b.swing_piece(stance, 0, target, gait="walking")
     lift, land, _ = piece.shapes[0]
     curve = FeetMove(stance, {0: (target, lift, land)}, gait="walking")
@@ -280,10 +281,14 @@ def test_a_swing_that_cannot_allow_for_the_creep_is_refused_first_and_after_a_cr
     near, far = b.foot_on_ground(0, 0.355), b.foot_on_ground(0, 0.375)
     with pytest.raises(LegTerrainError, match=r"swing to x = 0\.355 m .*3\.5 cm behind its plan"):
         b.swing_piece(stance, 0, near, gait="walking")
-    b.landed_clearance = LEG_TERRAIN_CLEARANCE  # the walking gait's fallback pass
+    b.landed_clearance = LEG_TERRAIN_CLEARANCE  # the walking gait's fallback passes:
+    with pytest.raises(LegTerrainError, match=r"3\.5 cm behind its plan"):
+        b.swing_piece(stance, 0, near, gait="walking")  # the first still allows for the creep
+    b.creep_checks = False  # the last does not
     kept = b.swing_piece(stance, 0, near, gait="walking")
     assert b.creep_gap(kept, 0)[0] < FREE_FOOT_CLEARANCE
     b.landed_clearance = 0.015
+    b.creep_checks = True
     assert b.creep_behind() == REPLAY_CREEP
     out = b.swing_piece(stance, 0, far, gait="walking")
     assert b.creep_clear(out, 0)
@@ -336,9 +341,13 @@ def test_a_walking_step_keeps_its_landed_leg_clear_of_a_rim_with_the_robot_off_i
     stance = b.stance.with_(feet=feet)
     near, far = b.foot_on_ground(0, 0.375), b.foot_on_ground(0, 0.40)
     b.landed_clearance = LEG_TERRAIN_CLEARANCE  # measure the landings without refusing them
+    b.creep_checks = False
     landed = b.swing_piece(stance, 0, near, gait="walking")
     assert b.leg_clearance(landed, [0], _LANDED) > LANDED_LEG_CLEARANCE  # as planned: clear
     assert b.leg_clearance(landed, [0], _LANDED, -REPLAY_CREEP) < LEG_TERRAIN_CLEARANCE
+    b.creep_checks = True  # the walking gait's first fallback pass: still refused
+    with pytest.raises(LegTerrainError, match=r"landed at x = 0\.375 m.*3\.5 cm behind its plan"):
+        b.swing_piece(stance, 0, near, gait="walking")
     b.landed_clearance = LANDED_LEG_CLEARANCE
     with pytest.raises(LegTerrainError, match=r"landed at x = 0\.375 m.*3\.5 cm behind its plan"):
         b.swing_piece(stance, 0, near, gait="walking")

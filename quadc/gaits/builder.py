@@ -275,6 +275,10 @@ class GaitBuilder:
         #: Least gap a landed leg keeps to the terrain [m] (see LANDED_LEG_CLEARANCE); the
         #: walking gait lowers it to LEG_TERRAIN_CLEARANCE where no foothold keeps more.
         self.landed_clearance = LANDED_LEG_CLEARANCE
+        #: Whether a walking step's swing and landed leg must also keep clear with the robot
+        #: off its plan (:meth:`creep_gap`, :meth:`_landed_clear`); the walking gait turns it
+        #: off, as its last resort, where no foothold near the chosen one does.
+        self.creep_checks = True
 
     # -- geometry -------------------------------------------------------------------------
     def hip_x(self, leg: int, base_x: float | None = None) -> float:
@@ -931,9 +935,8 @@ class GaitBuilder:
         walking or climbing swing whose foot would not clear the terrain with the robot off
         its plan (:meth:`creep_clear`) comes down straight over its landing past the face it
         steps down from (:meth:`falling_room`), or rises higher, where that clears; else it
-        fails with a LegTerrainError while ``landed_clearance`` is above
-        LEG_TERRAIN_CLEARANCE (the walking gait then tries the nudged footholds), and the
-        first swing that fits is kept where it is not.
+        fails with a LegTerrainError while ``creep_checks`` is on (the walking gait then tries
+        the nudged footholds), and the first swing that fits is kept where it is off.
         """
         start = stance.feet[leg]
         top_start = max(float(start[2]), float(target[2]))
@@ -1004,7 +1007,7 @@ class GaitBuilder:
             lift += 0.03
             land += 0.03
         if fallback is not None:
-            if self.landed_clearance > LEG_TERRAIN_CLEARANCE:
+            if self.creep_checks:
                 # So that the walking gait tries the nudged footholds first (as for the landed
                 # leg, see :meth:`_landed_clear`); where none works, this swing.
                 gap, shift = self.creep_gap(fallback, leg)
@@ -1057,12 +1060,14 @@ class GaitBuilder:
         walking step's LEG_TERRAIN_CLEARANCE with the robot REPLAY_CREEP ahead of its plan
         and :meth:`creep_behind` behind it; else a LegTerrainError, so that the walking gait
         tries the nudged footholds. Transitions and the crawl place their feet where they
-        must."""
-        if self.landed_clearance <= LEG_TERRAIN_CLEARANCE:
-            return piece
-        shifts = [0.0]
-        if piece.gait in _STEPPING_GAITS:
+        must. With ``landed_clearance`` lowered to LEG_TERRAIN_CLEARANCE only the robot off its
+        plan is measured here (the piece's own validation measures it as planned), and with
+        ``creep_checks`` off nothing."""
+        shifts = [0.0] if self.landed_clearance > LEG_TERRAIN_CLEARANCE else []
+        if piece.gait in _STEPPING_GAITS and self.creep_checks:
             shifts += [-self.creep_behind(), REPLAY_CREEP]
+        if not shifts:
+            return piece
         gaps = self.leg_gaps_off_plan(piece, [leg], _LANDED, shifts)[:, 0]
         for shift, gap in zip(shifts, gaps.tolist(), strict=True):
             if gap < (LEG_TERRAIN_CLEARANCE if shift else self.landed_clearance):

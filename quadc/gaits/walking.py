@@ -215,10 +215,17 @@ def _step(
         if b.landed_clearance <= LEG_TERRAIN_CLEARANCE:
             raise
         # No foothold near the chosen one keeps the landed leg LANDED_LEG_CLEARANCE off the
-        # terrain (steep stairs): the swing's own LEG_TERRAIN_CLEARANCE, as before.
+        # terrain (steep stairs): the swing's own LEG_TERRAIN_CLEARANCE, as planned and with the
+        # robot off its plan; where none keeps that either, as planned only.
         b.landed_clearance = LEG_TERRAIN_CLEARANCE
         try:
             near()
+        except GaitError:
+            b.creep_checks = False
+            try:
+                near()
+            finally:
+                b.creep_checks = True
         finally:
             b.landed_clearance = LANDED_LEG_CLEARANCE
 
