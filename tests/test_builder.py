@@ -400,3 +400,45 @@ def test_a_nudged_foothold_past_the_steps_reach_is_tried_at_the_reach(monkeypatc
     assert b.stance.feet[0, 0] == pytest.approx(0.40)
     landed = b.pieces[-1]
     assert b.leg_clearance(landed, [0], _LANDED, -REPLAY_CREEP) >= LEG_TERRAIN_CLEARANCE
+
+
+def test_the_creep_allowed_for_behind_grows_with_a_long_walk_knees_backward():
+    """The replay creeps behind its plan with the knees backward and ahead with them forward:
+    behind, a walking step allows for REPLAY_CREEP, or BACKWARD_CREEP_RATE per metre walked
+    knees backward less FORWARD_CREEP_RATE per metre knees forward where that is more, and
+    CRAWL_CREEP more once the robot has crawled; taking pieces back takes their creep back."""
+    from types import SimpleNamespace
+
+    from quadc.gaits.builder import (
+        BACKWARD_CREEP_RATE,
+        CRAWL_CREEP,
+        FORWARD_CREEP_RATE,
+        REPLAY_CREEP,
+    )
+
+    b = _builder_on("schema_version: 1\nterrain:\n  - {type: flat, length: 9.0}\n")
+    backward = b.stance
+    forward = backward.with_(knees=np.ones(4, dtype=int))
+
+    def move(stance, dx: float, gait: str = "walking") -> None:
+        """A stand-in piece: the body moves dx along x in ``stance``'s knees."""
+        end = stance.with_(base=b.stance.base + [dx, 0.0, 0.0])
+        b.pieces.append(
+            SimpleNamespace(start=b.stance.with_(knees=stance.knees), end=end, gait=gait)
+        )
+        b.stance = end
+
+    assert b.creep_behind() == REPLAY_CREEP
+    move(backward, 3.0)
+    assert b.creep_behind() == REPLAY_CREEP  # 3 cm expected: within the allowance
+    move(backward, 2.0)
+    assert b.creep_behind() == pytest.approx(5.0 * BACKWARD_CREEP_RATE)
+    mark = b.mark()
+    move(forward, 1.0)
+    assert b.creep_behind() == pytest.approx(5.0 * BACKWARD_CREEP_RATE - FORWARD_CREEP_RATE)
+    move(forward, 2.0)
+    assert b.creep_behind() == REPLAY_CREEP  # taken back by the walk knees forward
+    b.undo(mark)
+    assert b.creep_behind() == pytest.approx(5.0 * BACKWARD_CREEP_RATE)
+    move(backward, 0.5, gait="crawling")
+    assert b.creep_behind() == pytest.approx(5.5 * BACKWARD_CREEP_RATE + CRAWL_CREEP)

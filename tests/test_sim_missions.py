@@ -159,6 +159,14 @@ FOUND_IN_PHYSICS = {
         "{type: slope, length: 1.44, angle_deg: -3.99}",
         "{type: doorsill, height: 0.171, depth: 0.2}",
     ),
+    # A 12.5° slope up, then a 9.8 cm sand case, knees backward all the way (seed 28): 4.8 m
+    # into the course the body was 4.5 cm behind its plan, and LF's foot, stepping out over the
+    # case's far wall, met it in its swing. The creep allowed for behind now grows with the
+    # walk knees backward (builder.BACKWARD_CREEP_RATE): the feet land 3.5-4 cm further out.
+    "a_foot_stepping_out_of_a_sand_case_after_a_slope_up": _course(
+        "{type: slope, length: 1.379, angle_deg: 12.48}",
+        "{type: sand, length: 1.186, height: 0.098, sink: 0.03}",
+    ),
     "a_stones_case_after_stairs_down": _course(
         "{type: stairs, steps: 4, rise: -0.068, run: 0.203}",
         "{type: stones, length: 1.454, height: 0.048, stone_size: 0.037, seed: 382}",

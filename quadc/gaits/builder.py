@@ -118,8 +118,9 @@ LEG_TERRAIN_CLEARANCE = 0.005
 LANDED_LEG_CLEARANCE = 0.015
 #: How far the robot may be off its plan along x, either way, with a walking step's landed
 #: leg still LEG_TERRAIN_CLEARANCE off the terrain and a flipping knee's foot
-#: FREE_FOOT_CLEARANCE, where another foothold or sweep allows it [m]: the open-loop replay
-#: creeps (backward_standing about -0.5 cm per metre, forward_standing +1.5). 5 m into a
+#: FREE_FOOT_CLEARANCE, where another foothold or sweep allows it [m], behind it more after a
+#: long walk with the knees backward (GaitBuilder.creep_behind): the open-loop replay creeps
+#: (backward_standing about -0.4 to -0.9 cm per metre, forward_standing +1.5). 5 m into a
 #: course, out of a 4.6 cm sand case, a foot landed 3.4 cm short and its knee-backward shank,
 #: planned 18 mm clear, lay on the wall for 2.3 s. Calibrated in MuJoCo: 3 cm leaves a 0.26 s
 #: touch; 4 cm moves sand_stones' sand exit, and that table then fails on its own stones.
@@ -129,6 +130,16 @@ REPLAY_CREEP = 0.035
 #: and the heading it loses there moves a foot at the side another centimetre. Out of a sand
 #: case 1.5 m after 0.85 m of stones the front feet came down 5.5 cm short, on the wall.
 CRAWL_CREEP = 0.03
+#: How far behind its plan [m] the replay creeps per metre the body moves with every knee
+#: backward, counted where that comes to more than REPLAY_CREEP (GaitBuilder.creep_behind).
+#: MuJoCo: 2.9 cm after 7.7 m of flat, 4.1 cm after 5.7 m through two 4.6 cm sand cases, and
+#: 4.5 cm after 4.8 m up a 12.5° slope and through a 9.8 cm sand case, where a foot stepping
+#: out over the case's far wall met it (seed 28).
+BACKWARD_CREEP_RATE = 0.01
+#: How far ahead of its plan [m] the replay creeps per metre the body moves with every knee
+#: forward, which takes back the creep behind (MuJoCo: 1.5 cm per metre on the flat, more
+#: down slopes).
+FORWARD_CREEP_RATE = 0.015
 #: A swinging foot keeps FREE_FOOT_CLEARANCE with the robot off its plan where it is this far
 #: or more off the terrain as planned [m]: lifting off and landing it stands on its footing.
 SWING_AIR = 0.02
@@ -269,7 +280,9 @@ class GaitBuilder:
         self.terrain = terrain
         self.stance = stance
         self.pieces: list[Piece] = []
-        self._no_crawl = 0  # pieces[:_no_crawl] are known not to crawl (see creep_behind)
+        #: Per piece so far: whether the robot has crawled by its end, and how far ahead of
+        #: its plan the replay is expected to be by then [m] (see creep_behind).
+        self._creep_state: list[tuple[bool, float]] = []
         self.margin = margin + PLAN_MARGIN_EXTRA
         self.events: list[tuple[float, str]] = []  # (body x, what) for the plan summary
         #: Least gap a landed leg keeps to the terrain [m] (see LANDED_LEG_CLEARANCE); the
@@ -346,7 +359,7 @@ class GaitBuilder:
     def undo(self, mark: tuple[int, Stance, int]) -> None:
         """Take back every piece and event added since ``mark``."""
         del self.pieces[mark[0] :], self.events[mark[2] :]
-        self._no_crawl = min(self._no_crawl, mark[0])
+        del self._creep_state[mark[0] :]
         self.stance = mark[1]
 
     def add(self, piece: Piece, where: str = "") -> Piece:
@@ -1045,15 +1058,25 @@ class GaitBuilder:
         )
 
     def creep_behind(self) -> float:
-        """How far behind its plan the replay may be by now [m]: REPLAY_CREEP, and CRAWL_CREEP
-        more once the robot has crawled."""
-        # Pieces are only appended, and taken back from the end (undo): the pieces known not
-        # to crawl stay so, and only those added since need a look.
-        for piece in self.pieces[self._no_crawl :]:
-            if piece.gait == "crawling":
-                return REPLAY_CREEP + CRAWL_CREEP
-            self._no_crawl += 1
-        return REPLAY_CREEP
+        """How far behind its plan the replay may be by now [m]: REPLAY_CREEP, or as far as it
+        is expected to have crept behind where that is more, and CRAWL_CREEP more once the
+        robot has crawled. The expected creep sums each body move's travel: BACKWARD_CREEP_RATE
+        behind per metre with every knee backward, FORWARD_CREEP_RATE ahead with every knee
+        forward."""
+        # Pieces are only appended, and taken back from the end (undo): each piece's state is
+        # kept, and only those added since need a look.
+        for piece in self.pieces[len(self._creep_state) :]:
+            crawled, ahead = self._creep_state[-1] if self._creep_state else (False, 0.0)
+            knees = np.asarray(piece.end.knees)
+            travel = float(piece.end.base[0] - piece.start.base[0])
+            if np.all(knees < 0):
+                ahead -= BACKWARD_CREEP_RATE * travel
+            elif np.all(knees > 0):
+                ahead += FORWARD_CREEP_RATE * travel
+            self._creep_state.append((crawled or piece.gait == "crawling", ahead))
+        crawled, ahead = self._creep_state[-1] if self._creep_state else (False, 0.0)
+        creep = max(REPLAY_CREEP, -ahead)
+        return creep + CRAWL_CREEP if crawled else creep
 
     def _landed_clear(self, piece: FeetMove, leg: int, where: str) -> FeetMove:
         """The swing, if its leg, landed, keeps ``landed_clearance`` from the terrain, and a
