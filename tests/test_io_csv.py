@@ -288,3 +288,21 @@ def test_refuses_missing_file(tmp_path: Path) -> None:
         read_csv(tmp_path / "nope.csv")
     with pytest.raises(TableError, match="not a file"):
         read_csv(tmp_path)
+
+
+def test_a_bad_cell_after_a_long_column_of_numbers_is_found(lines: list[str]) -> None:
+    """Each column is read whole where it is all numbers: a column of integers (each of which
+    the number pattern can split two ways) with a bad last cell is refused naming it, as cell
+    by cell, without the pattern backtracking through every split of the column before it."""
+    edit = lines[: FIRST_DATA_LINE - 1]
+    body = lines[FIRST_DATA_LINE - 1 :]
+    column = TABLE_COLUMNS.index("base_z")
+    for k, line in enumerate(body):
+        cells = line.split(",")
+        cells[column] = "abc" if k == len(body) - 1 else "10"
+        edit.append(",".join(cells))
+    assert len(body) > 40  # 2^40 splits, were the column matched with backtracking
+    with pytest.raises(TableError) as info:
+        parse_csv(("\n".join(edit) + "\n").encode())
+    assert (info.value.row, info.value.column) == (FIRST_DATA_LINE + len(body) - 1, "base_z")
+    assert "not a number" in str(info.value)

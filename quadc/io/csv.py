@@ -43,6 +43,8 @@ _LABEL_COLUMNS: tuple[str, ...] = ("configuration", "gait")
 # A decimal number as repr and %.17g print it; float() alone would also take "1_0", " 1",
 # "nan" and "infinity".
 _NUMBER = re.compile(r"[+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?")
+#: A column of them, one per line; atomic, so that a bad cell is found in linear time.
+_NUMBERS = re.compile(rf"(?>(?>{_NUMBER.pattern})\n)*+(?>{_NUMBER.pattern})")
 _NON_FINITE = re.compile(r"[+-]?(?:nan|inf|infinity)", re.IGNORECASE)
 _COMMENT = re.compile(r"#\s*([A-Za-z_][A-Za-z0-9_]*)\s*:(.*)")
 
@@ -191,15 +193,21 @@ def parse_csv(data: bytes, file: str | Path = "<memory>") -> Trajectory:
             raise TableError(
                 file, f"the row has {len(cells)} cells; the header has {width}", row=line_no
             )
-        for j, cell in enumerate(cells):
-            if not cell:
-                raise TableError(file, "empty cell", row=line_no, column=header[j])
+        if "" in cells:
+            raise TableError(file, "empty cell", row=line_no, column=header[cells.index("")])
         table.append(cells)
 
     n = len(table)
     floats = np.empty((n, len(_FLOAT_COLUMNS)))
     for j, name in enumerate(_FLOAT_COLUMNS):
         col = seen[name]
+        column = [cells[col] for cells in table]
+        # A whole column of numbers at once; where that fails, cell by cell for the message.
+        if _NUMBERS.fullmatch("\n".join(column)):
+            values = np.fromiter(map(float, column), dtype=np.float64, count=n)
+            if np.isfinite(values).all():
+                floats[:, j] = values
+                continue
         for k, cells in enumerate(table):
             cell = cells[col]
             if not _NUMBER.fullmatch(cell):
@@ -216,6 +224,10 @@ def parse_csv(data: bytes, file: str | Path = "<memory>") -> Trajectory:
     flags = np.empty((n, len(_FLAG_COLUMNS)), dtype=np.bool_)
     for j, name in enumerate(_FLAG_COLUMNS):
         col = seen[name]
+        column = [cells[col] for cells in table]
+        if set(column) <= {"0", "1"}:
+            flags[:, j] = np.asarray(column) == "1"
+            continue
         for k, cells in enumerate(table):
             cell = cells[col]
             if cell not in ("0", "1"):
