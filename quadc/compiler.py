@@ -107,6 +107,10 @@ def initial_stance(robot: Robot, terrain: Terrain, mission: Mission) -> Stance:
     return stance
 
 
+#: Flat ground ahead [m] on which knees walking forward turn backward (see _switch_rule).
+LONG_FLAT = 2.5
+
+
 def _switch_rule(b: GaitBuilder, terrain: Terrain, early_backward: bool = True):
     """Before a foot nears stairs or a slope, bend its knees the way they call for (§III).
 
@@ -128,11 +132,15 @@ def _switch_rule(b: GaitBuilder, terrain: Terrain, early_backward: bool = True):
             (p for p in terrain.placed if p.x0 > target_x and not isinstance(p.segment, Flat)),
             None,
         )
-        if ahead is None:
-            return None
-        wanted = segment_configuration(ahead.segment)
+        wanted = segment_configuration(ahead.segment) if ahead is not None else None
         if wanted is not Configuration.BACKWARD:
-            return None
+            # Knees forward on LONG_FLAT or more of flat (after a descent): backward too, so
+            # as not to creep ahead all the way (1 m of a 3° slope down, then 9 m of flat: the
+            # body ended 17.9 cm ahead of its plan).
+            end = terrain.goal_x if ahead is None else ahead.x0
+            if not (np.all(b.stance.knees > 0) and end - target_x >= LONG_FLAT):
+                return None
+            wanted = Configuration.BACKWARD
         start = float(b.stance.feet[:, 0].min()) - lookahead
         under = terrain.segment_at(np.linspace(start, target_x, 65))
         flat = all(k >= 0 and isinstance(terrain.placed[k].segment, Flat) for k in under)

@@ -256,6 +256,36 @@ def test_the_knees_turn_backward_as_soon_as_the_robot_stands_on_the_flat_before_
     assert configuration_sequence(traj)[-1] == "forward_standing"  # stepped off the sill
 
 
+@pytest.mark.parametrize(("flat", "last"), [(9.0, "backward_standing"), (2.0, "forward_standing")])
+def test_knees_walking_forward_turn_backward_on_a_long_flat(flat, last):
+    """After a descent the robot walks knees forward, creeping ahead of its plan by about
+    1.5 cm a metre; where LONG_FLAT or more of flat lies ahead, it turns them backward once it
+    stands on the flat. On less it keeps them forward (the flips would cost more than they
+    save)."""
+    from quadc.compiler import LONG_FLAT
+
+    text = (
+        "schema_version: 1\nterrain:\n  - {type: flat, length: 1.0}\n"
+        f"  - {{type: slope, length: 1.0, angle_deg: -3}}\n  - {{type: flat, length: {flat}}}\n"
+    )
+    result = compile_mission(parse_mission(text, "long_flat.yaml"))
+    assert result.report.ok
+    traj = result.trajectory
+    slope = next(p for p in result.terrain.placed if p.segment.type == "slope")
+    sequence = configuration_sequence(traj)
+    assert sequence[-1] == last
+    assert "forward_standing" in sequence
+    if last == "backward_standing":
+        x = traj.base_position[:, 0]
+        turned = next(
+            k
+            for k in range(1, traj.n)
+            if traj.configuration[k - 1] == "forward_standing"
+            and traj.configuration[k] == "switching"
+        )
+        assert slope.x1 < x[turned] < result.terrain.goal_x - LONG_FLAT + 1.0
+
+
 def test_stairs_down_bend_the_knees_forward():
     result = compiled("stairs_down")
     x = result.trajectory.base_position[:, 0]

@@ -167,6 +167,13 @@ FOUND_IN_PHYSICS = {
         "{type: slope, length: 1.379, angle_deg: 12.48}",
         "{type: sand, length: 1.186, height: 0.098, sink: 0.03}",
     ),
+    # 1 m of a 3° slope down, then 9 m of flat, knees forward all the way: the body ended 17.9
+    # cm ahead of its plan (goal +0.176 m). Knees forward turn backward on a long flat now
+    # (compiler.LONG_FLAT): 0.060 m.
+    "a_long_flat_after_a_slope_down": (
+        "schema_version: 1\nterrain:\n  - {type: flat, length: 1.0}\n"
+        "  - {type: slope, length: 1.0, angle_deg: -3}\n  - {type: flat, length: 9.0}\n"
+    ),
     "a_stones_case_after_stairs_down": _course(
         "{type: stairs, steps: 4, rise: -0.068, run: 0.203}",
         "{type: stones, length: 1.454, height: 0.048, stone_size: 0.037, seed: 382}",
