@@ -118,8 +118,9 @@ def _switch_rule(b: GaitBuilder, terrain: Terrain, early_backward: bool = True):
     hind legs switch with them — the whole robot changes configuration, as in the paper — when
     the ground from the hind feet to there is level and free of edges; otherwise (a doorsill
     still under the hind legs, say) they switch when they themselves come near. Knees that an
-    obstacle ahead wants backward turn as soon as the whole robot stands on the flat before it
-    (``early``), not at the obstacle, unless ``early_backward`` is False.
+    obstacle ahead wants backward, and knees forward with LONG_FLAT or more of flat ahead,
+    turn as soon as the whole robot stands on the flat (``early``), not at the obstacle, unless
+    ``early_backward`` is False.
     """
 
     def early(target_x: float, lookahead: float) -> Configuration | None:
@@ -127,24 +128,25 @@ def _switch_rule(b: GaitBuilder, terrain: Terrain, early_backward: bool = True):
         asks for it: the replay creeps ahead knees forward (~2 cm per metre) and a little
         behind knees backward, and the flips are far from the obstacle's face. After a slope
         down and 1.5 m of flat, knees forward, the body came to a doorsill 6.5 cm ahead, and
-        a knee flipped backward in front of it met the sill's face: the robot fell."""
+        a knee flipped backward in front of it met the sill's face: the robot fell. So too
+        with the knees forward and LONG_FLAT or more of flat ahead, to the next obstacle or
+        the goal: after 1 m of a 3° slope down and 9 m of flat, knees forward all the way, the
+        body ended 17.9 cm ahead of its plan."""
         ahead = next(
             (p for p in terrain.placed if p.x0 > target_x and not isinstance(p.segment, Flat)),
             None,
         )
-        wanted = segment_configuration(ahead.segment) if ahead is not None else None
-        if wanted is not Configuration.BACKWARD:
-            # Knees forward on LONG_FLAT or more of flat (after a descent): backward too, so
-            # as not to creep ahead all the way (1 m of a 3° slope down, then 9 m of flat: the
-            # body ended 17.9 cm ahead of its plan).
-            end = terrain.goal_x if ahead is None else ahead.x0
-            if not (np.all(b.stance.knees > 0) and end - target_x >= LONG_FLAT):
-                return None
-            wanted = Configuration.BACKWARD
+        asked = ahead is not None and (
+            segment_configuration(ahead.segment) is Configuration.BACKWARD
+        )
+        end = terrain.goal_x if ahead is None else ahead.x0
+        long_flat = bool(np.all(b.stance.knees > 0)) and end - target_x >= LONG_FLAT
+        if not (asked or long_flat):
+            return None
         start = float(b.stance.feet[:, 0].min()) - lookahead
         under = terrain.segment_at(np.linspace(start, target_x, 65))
         flat = all(k >= 0 and isinstance(terrain.placed[k].segment, Flat) for k in under)
-        return wanted if flat else None
+        return Configuration.BACKWARD if flat else None
 
     def rule(leg: int, target_x: float, where: str) -> None:
         lookahead = b.robot.legs[LEGS[leg]].thigh

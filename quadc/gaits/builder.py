@@ -1065,16 +1065,16 @@ class GaitBuilder:
         forward."""
         # Pieces are only appended, and taken back from the end (undo): each piece's state is
         # kept, and only those added since need a look.
+        crawled, ahead = self._creep_state[-1] if self._creep_state else (False, 0.0)
         for piece in self.pieces[len(self._creep_state) :]:
-            crawled, ahead = self._creep_state[-1] if self._creep_state else (False, 0.0)
             knees = np.asarray(piece.end.knees)
             travel = float(piece.end.base[0] - piece.start.base[0])
             if np.all(knees < 0):
                 ahead -= BACKWARD_CREEP_RATE * travel
             elif np.all(knees > 0):
                 ahead += FORWARD_CREEP_RATE * travel
-            self._creep_state.append((crawled or piece.gait == "crawling", ahead))
-        crawled, ahead = self._creep_state[-1] if self._creep_state else (False, 0.0)
+            crawled = crawled or piece.gait == "crawling"
+            self._creep_state.append((crawled, ahead))
         creep = max(REPLAY_CREEP, -ahead)
         return creep + CRAWL_CREEP if crawled else creep
 
