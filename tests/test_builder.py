@@ -442,3 +442,27 @@ def test_the_creep_allowed_for_behind_grows_with_a_long_walk_knees_backward():
     assert b.creep_behind() == pytest.approx(5.0 * BACKWARD_CREEP_RATE)
     move(backward, 0.5, gait="crawling")
     assert b.creep_behind() == pytest.approx(5.5 * BACKWARD_CREEP_RATE + CRAWL_CREEP)
+
+
+def test_the_margin_a_shift_keeps_grows_with_a_change_of_grade_by_its_support_feet():
+    """SLOPE_MARGIN_RATE more per unit of the largest change of grade within
+    GRADE_CHANGE_REACH of a support foot, up to SLOPE_MARGIN_MAX; on the flat and on an even
+    slope the planner's margin."""
+    from quadc.gaits.builder import GRADE_CHANGE_REACH, SLOPE_MARGIN_MAX, SLOPE_MARGIN_RATE
+
+    b = _builder_on(
+        "schema_version: 1\nterrain:\n  - {type: flat, length: 1.2}\n"
+        "  - {type: slope, length: 1.0, angle_deg: -5}\n  - {type: flat, length: 0.5}\n"
+        "  - {type: slope, length: 1.0, angle_deg: 20}\n  - {type: flat, length: 1.0}\n"
+    )
+    support = b.stance.feet[:3].copy()
+    assert support[:, 0].max() < 1.2 - GRADE_CHANGE_REACH  # all on the first flat
+    assert b.margin_on(support) == b.margin
+    support[0, 0] = 1.6  # one foot in the middle of the 5° slope down
+    assert b.margin_on(support) == b.margin
+    support[0, 0] = 1.2 - GRADE_CHANGE_REACH / 2  # by its top
+    assert b.margin_on(support) == pytest.approx(
+        b.margin + SLOPE_MARGIN_RATE * np.tan(np.radians(5.0))
+    )
+    support[1, 0] = 2.7 - GRADE_CHANGE_REACH / 2  # and one by the foot of the 20° slope up
+    assert b.margin_on(support) == pytest.approx(b.margin + SLOPE_MARGIN_MAX)

@@ -16,6 +16,7 @@ from quadc.gaits.transitions import SPREAD
 from quadc.io.csv import csv_bytes, parse_csv
 from quadc.mission import parse_mission
 from quadc.planner import SHANK_EDGE_CLEARANCE, creep_ahead
+from quadc.robot import LEGS
 from quadc.summary import configuration_sequence
 from quadc.terrain import Terrain
 from tests.missions import REFERENCE, compiled
@@ -111,6 +112,31 @@ def test_slopes_bend_the_knees_downhill():
         over = (x > placed.x0 + 0.4) & (x < placed.x1 - 0.4)  # the whole body on the slope
         want = "backward_standing" if placed.segment.rise > 0 else "forward_standing"
         assert set(traj.configuration[over].tolist()) == {want}
+
+
+def test_a_body_shift_keeps_more_margin_by_a_change_of_grade():
+    """A robot that comes to a change of grade off its plan lands a foot higher or lower than
+    planned: on three feet, one of them by where the 15° slopes begin or end, the CoM keeps
+    SLOPE_MARGIN_MAX more than the mission's margin; away from there it comes nearer the
+    edge."""
+    from quadc.gaits.builder import GRADE_CHANGE_REACH, SLOPE_MARGIN_MAX
+
+    result = compiled("slopes")
+    traj = result.trajectory
+    margin = result.report.series["stability_margin"]
+    kin = result.robot.kinematics(traj.base_position, traj.base_quat, traj.joints)
+    feet_x = np.stack([kin.positions[f"{leg}_FOOT"][:, 0] for leg in LEGS], axis=1)
+    starts, grades = result.terrain.slope_pieces()
+    kinks = starts[1:][np.abs(np.diff(grades)) > 0.2]
+    assert kinks.size == 4
+    reach = np.abs(feet_x[:, :, None] - kinks).min(axis=2)  # (N, 4) [m]
+    tripod = traj.contacts.sum(axis=1) == 3
+    near = tripod & (np.where(traj.contacts, reach, np.inf).min(axis=1) < GRADE_CHANGE_REACH - 0.02)
+    away = tripod & (np.where(traj.contacts, reach, np.inf).min(axis=1) > GRADE_CHANGE_REACH + 0.1)
+    assert near.sum() > 300 and away.sum() > 1000
+    wanted = result.mission.limits.stability_margin + SLOPE_MARGIN_MAX
+    assert margin[near].min() >= wanted
+    assert margin[away].min() < wanted - 0.005
 
 
 def test_sand_is_walked_and_stones_are_crawled_sprawling():

@@ -34,6 +34,18 @@ from quadc.terrain import Terrain
 #: Margin the planner keeps over the check threshold (stability) [m]: the quasi-static time
 #: law still accelerates the body a little, and the swing leg's own motion shifts the CoM.
 PLAN_MARGIN_EXTRA = 0.015
+#: More margin [m] per unit of change of grade (tan of the slope) within GRADE_CHANGE_REACH
+#: of a support foot, up to SLOPE_MARGIN_MAX. The replay comes to a change of grade off its
+#: plan (knees forward down a slope it creeps ahead), so a foot planned on one side of it
+#: lands on the other, higher or lower than planned, and its leg takes more or less load than
+#: the plan gives it. MuJoCo, two 11.9° slopes down 1.5 m apart: the body 8-11 cm ahead of its
+#: plan, with hind feet by the second slope's top and then front feet by its foot, as LF and
+#: then RH lifted the body rolled 6° and 10° towards them, RF's knee at its 61 Nm, and the two
+#: feet touched the slope in their swings; with 2 cm more the roll stayed within 6°.
+SLOPE_MARGIN_RATE = 0.1
+SLOPE_MARGIN_MAX = 0.02
+#: How far from a support foot a change of grade counts (SLOPE_MARGIN_RATE) [m].
+GRADE_CHANGE_REACH = 0.12
 #: Least clearance of a swinging foot sphere over the terrain's top [m].
 SWING_CLEARANCE = 0.06
 #: Longest hip–foot span a planted leg is given, as a fraction of its full reach [-]: Rule 2
@@ -146,6 +158,8 @@ SWING_AIR = 0.02
 #: The gaits whose steps allow for the replay's creep (the others place their feet where they
 #: must).
 _STEPPING_GAITS = ("walking", "climbing")
+#: The ground whose changes of grade margin_on counts (stairs and sills have faces).
+_EVEN_GROUND = ("flat", "slope", "ground")
 #: Least gap the planner leaves between a thigh or shank and the body or a wheel [m]; the
 #: checker fails any overlap.
 SELF_CLEARANCE = 0.001
@@ -744,7 +758,8 @@ class GaitBuilder:
         support = np.ones(4, dtype=bool)
         support[lifted] = False
         feet_xy = self.stance.feet[support, :2]
-        want = self.margin
+        margin = self.margin_on(self.stance.feet[support])
+        want = margin
         target = np.array([desired_x, 0.0])
         best: tuple[float, list[Piece]] | None = None  # (torque, pieces) of balanced options
         met: float | None = None  # the body's gap to the terrain where a trial met it [m]
@@ -780,13 +795,13 @@ class GaitBuilder:
                 raise GaitError(
                     where, f"no body position over the support feet reaches: {err}"
                 ) from err
-            if worst >= self.margin - 1e-9:
+            if worst >= margin - 1e-9:
                 if best is None or torque < best[0]:
                     best = (torque, [shift, *pieces])
                 if torque <= PLAN_TORQUE_FRACTION:
                     break
             # Deeper into the triangle: a larger margin, and loads spread over the three feet.
-            want += max(self.margin - worst, 0.0) + 0.002
+            want += max(margin - worst, 0.0) + 0.002
             if torque > PLAN_TORQUE_FRACTION:
                 want += 0.01
         if best is None and met is not None:
@@ -799,7 +814,7 @@ class GaitBuilder:
         if best is None or best[0] > PLAN_TORQUE_FRACTION_MAX:
             raise GaitError(
                 where,
-                f"no body position keeps a {self.margin:.3f} m margin and the joints under "
+                f"no body position keeps a {margin:.3f} m margin and the joints under "
                 f"{PLAN_TORQUE_FRACTION_MAX:.0%} of their torque while "
                 f"{', '.join(LEGS[k] for k in lifted)} is lifted",
             )
@@ -833,6 +848,18 @@ class GaitBuilder:
         for p in best[1]:
             self.pieces.append(p)
             self.stance = p.end
+
+    def margin_on(self, feet: np.ndarray) -> float:
+        """The margin [m] a body shift keeps over support ``feet`` (K, 3): :attr:`margin`, and
+        SLOPE_MARGIN_RATE more per unit of the largest change of grade within
+        GRADE_CHANGE_REACH of one of them on flat or sloped ground, up to SLOPE_MARGIN_MAX."""
+        x = feet[:, 0]
+        near = x[:, None] + np.array([-GRADE_CHANGE_REACH, 0.0, GRADE_CHANGE_REACH])
+        grade = np.tan(self.terrain.slope_angle(near))
+        even = np.isin(self.terrain.kind(near), _EVEN_GROUND).all(axis=1)
+        change = np.abs(grade - grade[:, 1:2]).max(axis=1)
+        worst = float(change[even].max(initial=0.0))
+        return self.margin + min(SLOPE_MARGIN_RATE * worst, SLOPE_MARGIN_MAX)
 
     def leg_spans(self, base: np.ndarray, pitch: float, feet: np.ndarray) -> np.ndarray:
         """In-plane hip–foot spans (4,) of feet (4, 3) for a body pose [m]."""
@@ -1194,10 +1221,13 @@ class GaitBuilder:
 
 __all__ = [
     "FREE_FOOT_CLEARANCE",
+    "GRADE_CHANGE_REACH",
     "LANDED_LEG_CLEARANCE",
     "LEG_TERRAIN_CLEARANCE",
     "PLAN_MARGIN_EXTRA",
     "REPLAY_CREEP",
+    "SLOPE_MARGIN_MAX",
+    "SLOPE_MARGIN_RATE",
     "SWING_CLEARANCE",
     "Balance",
     "GaitBuilder",
