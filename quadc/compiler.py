@@ -238,11 +238,13 @@ def compile_mission(
             raise err from None
     accel = mission.limits.joint_accel
     friction = mission.limits.friction
+    slopes = [_slope_under(terrain, piece) for piece in builder.pieces]
     timed = [
+        # On a slope a foot comes down gently (timing.TOUCHDOWN_ACCEL).
         time_piece(
-            robot, piece, accel, base_accel=body_accel(friction, _slope_under(terrain, piece))
+            robot, piece, accel, base_accel=body_accel(friction, slope), touchdown=slope > 0.0
         )
-        for piece in builder.pieces
+        for piece, slope in zip(builder.pieces, slopes, strict=True)
     ]
     rate = rate_hz or mission.rate_hz
     samples = retime(robot, timed, rate, accel)

@@ -40,7 +40,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from quadc.gaits.motion import PathPoints, Piece
+from quadc.gaits.motion import FeetMove, PathPoints, Piece
 from quadc.robot import Robot
 
 #: Fractions of the joint speed and acceleration limits the time law plans to [-]: the
@@ -55,6 +55,15 @@ BODY_ACCEL_FLOOR = 0.1
 #: Body pitch rate and angular acceleration limits [rad/s], [rad/s²].
 PITCH_SPEED = 0.5
 PITCH_ACCEL = 2.0
+#: A foot coming down on a slope comes its last TOUCHDOWN_REACH [m] at TOUCHDOWN_ACCEL of the
+#: acceleration limits [-] (:func:`time_piece`, ``touchdown``): landing at full acceleration on
+#: inclined ground kicks the robot down the slope. MuJoCo, two 11.9° slopes down 1.5 m apart,
+#: knees forward: the body ended 14.4 cm ahead of its plan (0.156 m off it, past the 0.15 m
+#: allowed); with the feet's last centimetre slowed, 10.4 cm (0.120 m), the table 6.5 % longer.
+#: Everywhere, not only on slopes, it took 10 % more time on a course with two 4.1° slopes down
+#: and gained no more.
+TOUCHDOWN_REACH = 0.01
+TOUCHDOWN_ACCEL = 0.25
 #: Rest held at the start and the end of every table [s].
 REST_HOLD = 0.2
 #: Largest arc-length step of the grid the time law is computed on [rad].
@@ -75,6 +84,7 @@ class TimedPiece:
         duration: [s].
         base_accel: the body's acceleration limit it was timed with (:func:`body_accel`)
             [m/s²].
+        touchdown: timed with its feet's touchdown slowed (:func:`time_piece`).
     """
 
     piece: Piece
@@ -84,6 +94,7 @@ class TimedPiece:
     speeds: np.ndarray
     duration: float
     base_accel: float = BASE_ACCEL
+    touchdown: bool = False
 
     @property
     def length(self) -> float:
@@ -167,20 +178,22 @@ def time_piece(
     joint_accel: float,
     scale: float = 1.0,
     base_accel: float = BASE_ACCEL,
+    touchdown: bool = False,
 ) -> TimedPiece:
     """Time one piece rest to rest (see the module docstring).
 
     ``scale`` (<= 1) shrinks the acceleration limits (and the speed limits by its square
     root), for a piece whose sampled motion broke a limit the grid could not see;
     ``base_accel`` is the body's acceleration limit where the piece stands
-    (:func:`body_accel`) [m/s²].
+    (:func:`body_accel`) [m/s²]; with ``touchdown`` a swing's feet come their last
+    TOUCHDOWN_REACH at TOUCHDOWN_ACCEL of the acceleration limits (:func:`_touchdown_shares`).
     """
     coarse = np.linspace(0.0, 1.0, _COARSE)
     q = _coordinates(piece.evaluate(robot, coarse))
     rough = float(np.linalg.norm(np.diff(q[:, :12], axis=0), axis=1).sum())
     if rough == 0.0 and np.abs(np.diff(q, axis=0)).max() == 0.0:
         zeros = np.zeros(_COARSE)
-        return TimedPiece(piece, coarse, zeros, zeros, zeros, 0.0, base_accel)
+        return TimedPiece(piece, coarse, zeros, zeros, zeros, 0.0, base_accel, touchdown)
     m = int(np.clip(np.ceil(rough / _GRID_STEP), 2 * _COARSE, 4000)) + 1
     sigma = np.linspace(0.0, 1.0, m)
     q = _coordinates(piece.evaluate(robot, sigma))
@@ -189,9 +202,24 @@ def time_piece(
     step = np.maximum(step, 1e-12)
     arc = np.concatenate([[0.0], np.cumsum(step)])
     speed, accel = _limits(robot, joint_accel, scale, base_accel)
+    if touchdown:
+        accel = accel * _touchdown_shares(piece, sigma)[:, None]
     v = _path_speeds(q, arc, speed, accel, headroom=0.98)
     times = _times(arc, v)
-    return TimedPiece(piece, sigma, arc, times, v, float(times[-1]), base_accel)
+    return TimedPiece(piece, sigma, arc, times, v, float(times[-1]), base_accel, touchdown)
+
+
+def _touchdown_shares(piece: Piece, sigma: np.ndarray) -> np.ndarray:
+    """Share of the acceleration limits (M,) at a piece's grid points ``sigma``:
+    TOUCHDOWN_ACCEL where a foot the piece moves is within TOUCHDOWN_REACH of where it comes
+    down, else 1."""
+    shares = np.ones(sigma.size)
+    if isinstance(piece, FeetMove) and piece.moving.any():
+        feet = piece.foot_paths(sigma)[:, piece.moving]
+        near = (np.linalg.norm(feet - feet[-1], axis=2) < TOUCHDOWN_REACH).any(axis=1)
+        near[:-1] |= near[1:]  # and the step into it, which the passes brake along
+        shares[near] = TOUCHDOWN_ACCEL
+    return shares
 
 
 def _path_speeds(
@@ -511,7 +539,12 @@ def retime(
             scales[original] *= float(np.clip(RETIME_TARGET / ratio, *RETIME_SCALES))
             again = timed[original]
             timed[original] = time_piece(
-                robot, again.piece, joint_accel, scales[original], again.base_accel
+                robot,
+                again.piece,
+                joint_accel,
+                scales[original],
+                again.base_accel,
+                again.touchdown,
             )
         samples = sample(robot, timed, rate_hz, cache)
     return samples
@@ -526,6 +559,8 @@ __all__ = [
     "RETIME_SCALES",
     "RETIME_TARGET",
     "SPEED_SAFETY",
+    "TOUCHDOWN_ACCEL",
+    "TOUCHDOWN_REACH",
     "Samples",
     "TimedPiece",
     "body_accel",

@@ -172,3 +172,41 @@ def test_a_table_lies_above_its_paths_optimal_durations_and_the_pure_speed_bound
     optimal = optimal_duration(result.robot, list(samples.pieces), accel)
     blended = optimal_duration(result.robot, list(samples.pieces), accel, blended=True)
     assert samples.bound < blended < optimal < result.trajectory.duration
+
+
+def test_a_foot_comes_down_on_a_slope_gently():
+    """On a slope a swing's feet come their last TOUCHDOWN_REACH at TOUCHDOWN_ACCEL of the
+    acceleration limits (landing at full acceleration kicks the robot down the slope); on
+    flat ground and stairs at full acceleration."""
+    from quadc.gaits.motion import FeetMove
+    from quadc.timing import TOUCHDOWN_ACCEL, TOUCHDOWN_REACH
+
+    result = compiled("slopes")
+    robot, accel = result.robot, result.mission.limits.joint_accel
+    pieces = list(result.samples.pieces)
+    slope = result.terrain.slope_angle
+    for t in pieces:
+        feet_x = np.concatenate([t.piece.start.feet[:, 0], t.piece.end.feet[:, 0]])
+        assert t.touchdown == bool(np.any(slope(feet_x) != 0.0))
+    swings = [t for t in pieces if t.touchdown and isinstance(t.piece, FeetMove)]
+    assert len(swings) > 20
+    assert not any(t.touchdown for t in compiled("stairs_down").samples.pieces)
+    swing = max(swings, key=lambda t: t.duration)
+    hard = time_piece(robot, swing.piece, accel, base_accel=swing.base_accel)
+    assert hard.duration < swing.duration
+    # Sampled at 100 Hz, as a table is: the joints' accelerations while the foot is within
+    # TOUCHDOWN_REACH of its landing point, against the full law's.
+    leg = int(np.flatnonzero(swing.piece.moving)[0])
+
+    def landing_accel(timed) -> float:
+        dt = 0.01
+        t = np.arange(0.0, timed.duration + dt, dt)
+        sigma = timed.sigma_at(t)
+        q = timed.piece.evaluate(robot, sigma).joints
+        qdd = np.abs(q[2:] - 2 * q[1:-1] + q[:-2]).max(axis=1) / dt**2
+        foot = timed.piece.foot_paths(sigma[1:-1])[:, leg]
+        near = np.linalg.norm(foot - foot[-1], axis=1) < TOUCHDOWN_REACH * 0.9
+        return float(qdd[near].max())
+
+    assert landing_accel(swing) <= TOUCHDOWN_ACCEL * accel
+    assert landing_accel(hard) > 2 * TOUCHDOWN_ACCEL * accel
