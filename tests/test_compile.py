@@ -139,6 +139,34 @@ def test_a_body_shift_keeps_more_margin_by_a_change_of_grade():
     assert margin[away].min() < wanted - 0.005
 
 
+def test_the_body_climbing_steep_stairs_clears_the_treads_with_the_robot_off_its_plan():
+    """After an 11.3° slope down the robot comes to steep stairs (0.208 m on 0.346 m) a few
+    centimetres ahead of its plan. Pitched 27° up them, a wheel planned 18-24 mm above the
+    next tread touched it in MuJoCo with the robot 2.9 cm ahead; a body shift now moves the
+    CoM back until the body keeps BODY_TERRAIN_FLOOR with the robot REPLAY_CREEP ahead."""
+    from quadc.gaits.builder import BODY_TERRAIN_FLOOR, GaitBuilder
+    from quadc.gaits.motion import BodyMove
+
+    text = (
+        "schema_version: 1\nterrain:\n  - {type: flat, length: 1.2}\n"
+        "  - {type: slope, length: 1.3, angle_deg: -11.3}\n  - {type: flat, length: 1.5}\n"
+        "  - {type: stairs, steps: 4, rise: 0.208, run: 0.346}\n  - {type: flat, length: 1.5}\n"
+    )
+    result = compile_mission(parse_mission(text, "steep_stairs.yaml"))
+    assert result.report.ok
+    pieces = [t.piece for t in result.samples.pieces]
+    b = GaitBuilder(result.robot, result.terrain, pieces[0].start, 0.03)
+    # Where the wheels touched: the two lower treads' shifts.
+    climbing = [
+        p
+        for p in pieces
+        if isinstance(p, BodyMove) and p.gait == "climbing" and 4.3 < p.end.base[0] < 4.8
+    ]
+    assert len(climbing) >= 8
+    assert min(b.body_terrain_clearance(p, REPLAY_CREEP) for p in climbing) >= BODY_TERRAIN_FLOOR
+    assert min(b.body_terrain_clearance(p) for p in climbing) >= BODY_TERRAIN_FLOOR + 0.02
+
+
 def test_sand_is_walked_and_stones_are_crawled_sprawling():
     """§V-B: the walking gait with a higher swing on sand, sprawling and crawling on stones."""
     result = compiled("sand_stones")

@@ -569,9 +569,10 @@ class GaitBuilder:
                 worst = min(worst, float(gap.min()))
         return worst
 
-    def body_terrain_clearance(self, piece: Piece) -> float:
+    def body_terrain_clearance(self, piece: Piece, shift: float = 0.0) -> float:
         """Smallest gap between the body (its box and its wheels) and the terrain's top along a
-        piece that does not rest on the wheels [m], in the x–z profile; negative inside.
+        piece that does not rest on the wheels [m], in the x–z profile; negative inside; with
+        the robot ``shift`` [m] along x off its plan.
 
         Exact for a polyline terrain (:func:`_body_profile_gap`). Only pieces that move the body
         are measured: one that holds it (a swing, a joint move) holds it where the move before
@@ -580,7 +581,20 @@ class GaitBuilder:
         if not isinstance(piece, BodyMove) or piece.start.body_contact or piece.end.body_contact:
             return np.inf
         base, pitch = piece.body_path(_CLEARANCE)
+        base = base + np.array([shift, 0.0, 0.0])
         return _body_profile_gap(base, pitch, *self._body_outline, self.terrain.top_profile)
+
+    def body_creep_clearance(self, piece: Piece) -> float:
+        """The body's least gap to the terrain along a walking or climbing body move with the
+        robot off its plan, REPLAY_CREEP ahead or :meth:`creep_behind` behind [m] (inf for other
+        gaits and with ``creep_checks`` off). Up steep stairs, pitched 27°, a wheel planned
+        18-24 mm above the next tread touched it with the robot 2.9 cm ahead."""
+        if piece.gait not in _STEPPING_GAITS or not self.creep_checks:
+            return math.inf
+        return min(
+            self.body_terrain_clearance(piece, shift)
+            for shift in (-self.creep_behind(), REPLAY_CREEP)
+        )
 
     @cached_property
     def _body_outline(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -762,6 +776,8 @@ class GaitBuilder:
         want = margin
         target = np.array([desired_x, 0.0])
         best: tuple[float, list[Piece]] | None = None  # (torque, pieces) of balanced options
+        # The same, of balanced options whose body would meet the terrain off its plan.
+        unsure: tuple[float, list[Piece]] | None = None
         met: float | None = None  # the body's gap to the terrain where a trial met it [m]
         for _ in range(12):
             try:
@@ -795,6 +811,13 @@ class GaitBuilder:
                 raise GaitError(
                     where, f"no body position over the support feet reaches: {err}"
                 ) from err
+            if worst >= margin - 1e-9 and self.body_creep_clearance(shift) < BODY_TERRAIN_FLOOR:
+                # Off its plan the body would meet the terrain: the CoM further back, and this
+                # option only if none clears.
+                if unsure is None or torque < unsure[0]:
+                    unsure = (torque, [shift, *pieces])
+                target[0] -= BODY_SHIFT_BACK
+                continue
             if worst >= margin - 1e-9:
                 if best is None or torque < best[0]:
                     best = (torque, [shift, *pieces])
@@ -804,6 +827,7 @@ class GaitBuilder:
             want += max(margin - worst, 0.0) + 0.002
             if torque > PLAN_TORQUE_FRACTION:
                 want += 0.01
+        best = best or unsure
         if best is None and met is not None:
             raise LegTerrainError(
                 where,
