@@ -591,10 +591,7 @@ class GaitBuilder:
         18-24 mm above the next tread touched it with the robot 2.9 cm ahead."""
         if piece.gait not in _STEPPING_GAITS or not self.creep_checks:
             return math.inf
-        return min(
-            self.body_terrain_clearance(piece, shift)
-            for shift in (-self.creep_behind(), REPLAY_CREEP)
-        )
+        return min(self.body_terrain_clearance(piece, shift) for shift in self.off_plan())
 
     @cached_property
     def _body_outline(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -811,14 +808,14 @@ class GaitBuilder:
                 raise GaitError(
                     where, f"no body position over the support feet reaches: {err}"
                 ) from err
-            if worst >= margin - 1e-9 and self.body_creep_clearance(shift) < BODY_TERRAIN_FLOOR:
-                # Off its plan the body would meet the terrain: the CoM further back, and this
-                # option only if none clears.
-                if unsure is None or torque < unsure[0]:
-                    unsure = (torque, [shift, *pieces])
-                target[0] -= BODY_SHIFT_BACK
-                continue
             if worst >= margin - 1e-9:
+                if self.body_creep_clearance(shift) < BODY_TERRAIN_FLOOR:
+                    # Off its plan the body would meet the terrain: the CoM further back, and
+                    # this option only if none clears.
+                    if unsure is None or torque < unsure[0]:
+                        unsure = (torque, [shift, *pieces])
+                    target[0] -= BODY_SHIFT_BACK
+                    continue
                 if best is None or torque < best[0]:
                     best = (torque, [shift, *pieces])
                 if torque <= PLAN_TORQUE_FRACTION:
@@ -1105,8 +1102,13 @@ class GaitBuilder:
             return math.inf, 0.0
         return min(
             (float(self.foot_gaps(air + np.array([shift, 0.0, 0.0])).min()), shift)
-            for shift in (-self.creep_behind(), REPLAY_CREEP)
+            for shift in self.off_plan()
         )
+
+    def off_plan(self) -> tuple[float, float]:
+        """Where a walking or climbing step allows the robot to be off its plan along x [m]:
+        :meth:`creep_behind` behind it and REPLAY_CREEP ahead."""
+        return -self.creep_behind(), REPLAY_CREEP
 
     def creep_behind(self) -> float:
         """How far behind its plan the replay may be by now [m]: REPLAY_CREEP, or as far as it
@@ -1139,7 +1141,7 @@ class GaitBuilder:
         ``creep_checks`` off nothing."""
         shifts = [0.0] if self.landed_clearance > LEG_TERRAIN_CLEARANCE else []
         if piece.gait in _STEPPING_GAITS and self.creep_checks:
-            shifts += [-self.creep_behind(), REPLAY_CREEP]
+            shifts += self.off_plan()
         if not shifts:
             return piece
         gaps = self.leg_gaps_off_plan(piece, [leg], _LANDED, shifts)[:, 0]

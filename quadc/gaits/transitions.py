@@ -31,7 +31,7 @@ from quadc.configurations import (
     stance_height,
 )
 from quadc.exceptions import JointLimitError, UnreachableError
-from quadc.gaits.builder import FREE_FOOT_CLEARANCE, REPLAY_CREEP, GaitBuilder, GaitError
+from quadc.gaits.builder import FREE_FOOT_CLEARANCE, GaitBuilder, GaitError
 from quadc.gaits.climbing import EDGE_MARGIN
 from quadc.gaits.motion import FeetMove, JointMove, Piece, Stance
 from quadc.ik import Knee, check_leg_limits, knee_flip, leg_ik
@@ -124,7 +124,7 @@ def flip_pieces(b: GaitBuilder, stance: Stance, leg: int, where: str) -> list[Pi
             sweeps = [p for p in pieces if isinstance(p, JointMove)]
             if all(
                 b.foot_clearance(p, [leg], c) >= FREE_FOOT_CLEARANCE
-                for c in (-b.creep_behind(), REPLAY_CREEP)
+                for c in b.off_plan()
                 for p in sweeps
             ):
                 return pieces
