@@ -488,6 +488,12 @@ class Robot:
             rotations[f"{leg}_FOOT"] = rot[3 + 3 * i]
         return Kinematics(positions, rotations, axes, chain=(pos, rot))
 
+    @property
+    def chain(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The legs as the compiled kinematics (:func:`_chain_poses`) take them: per leg the
+        offsets (4, 4, 3), the wheels in the base (4, 3), each joint's axis (12,)."""
+        return self._chain
+
     @cached_property
     def _chain(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The legs as :func:`_chain_poses` takes them."""

@@ -487,6 +487,32 @@ class Terrain:
         return _out(np.isin(self._kind, kinds)[self._categorical_index(x)])
 
     @cached_property
+    def piece_table(
+        self,
+    ) -> tuple[
+        np.ndarray,
+        np.ndarray,
+        np.ndarray,
+        np.ndarray,
+        np.ndarray,
+        np.ndarray,
+        np.ndarray,
+        np.ndarray,
+    ]:
+        """The profile's pieces as compiled kernels take them: where each starts and ends
+        (P,) [m], :meth:`top` and :meth:`height` at both ends (P,) [m], and whether it is
+        stones and sand (P,). :meth:`top` at x is the larger of the pieces holding x from the
+        right and from the left (:func:`_find`), the rest the one from the right."""
+        return (
+            self._x0,
+            self._x1,
+            *self._t,
+            *self._h,
+            np.isin(self._kind, ("stones",)),
+            np.isin(self._kind, ("sand",)),
+        )
+
+    @cached_property
     def top_profile(self) -> np.ndarray:
         """The terrain's top (:meth:`top`) as a polyline of (x, z) vertices (P, 2) [m]: along
         each piece of the profile, vertical at every edge, level for :data:`PROFILE_REACH`

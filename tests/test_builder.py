@@ -466,3 +466,86 @@ def test_the_margin_a_shift_keeps_grows_with_a_change_of_grade_by_its_support_fe
     )
     support[1, 0] = 2.7 - GRADE_CHANGE_REACH / 2  # and one by the foot of the 20° slope up
     assert b.margin_on(support) == pytest.approx(b.margin + SLOPE_MARGIN_MAX)
+
+
+def _numpy_leg_gaps(b, piece, legs, sigma, shifts):
+    """GaitBuilder.leg_gaps_off_plan as NumPy computed it before it was compiled."""
+    from quadc.gaits.builder import CRAWL_SHANK_LAG, SHANK_RADIUS, THIGH_RADIUS
+    from quadc.gaits.builder import _segment_point_distance as segment_point_distance
+    from quadc.robot import LEGS
+
+    kin, _ = b._kinematics(piece, sigma)
+    names = [LEGS[leg] for leg in legs]
+    hip, knee, foot = (
+        np.concatenate([kin.positions[f"{name}_{link}"] for name in names])
+        for link in ("THIGH", "SHANK", "FOOT")
+    )
+    hip, knee, foot = (
+        np.concatenate([p + np.array([shift, 0.0, 0.0]) if shift else p for shift in shifts])
+        for p in (hip, knee, foot)
+    )
+    units = len(shifts) * len(legs)
+    s = np.linspace(0.0, 1.0, 7)[None, :, None]
+    shank_end = 1.0 - b.robot.foot_radius / b.robot.legs["LF"].shank
+    thigh = hip[:, None] + s * (knee - hip)[:, None]
+    shank = knee[:, None] + s * shank_end * (foot - knee)[:, None]
+    loaded = np.tile(piece.flags(sigma)[0][:, legs].T.ravel(), len(shifts))
+    foot_off_stones = ~b.terrain.kind_in(foot[:, 0], ("stones",))
+    stones_count = np.repeat(loaded & foot_off_stones, s.shape[1])
+    worst = np.full(units, np.inf)
+    for samples, radius, strict_shank in (
+        (thigh, THIGH_RADIUS, None),
+        (shank, SHANK_RADIUS, stones_count),
+    ):
+        flat = samples.reshape(-1, 3)
+        du = radius * np.array([-1.0, -0.5, 0.0, 0.5, 1.0])
+        xs = (flat[:, 0][None, :] + du[:, None]).ravel()
+        under = b.terrain.top(xs)
+        if strict_shank is not None:
+            strict = np.tile(strict_shank, du.size)
+            if piece.gait == "crawling":
+                back = xs - CRAWL_SHANK_LAG
+                behind = strict & b.terrain.kind_in(back, ("stones",))
+                under = np.where(behind, np.maximum(under, b.terrain.top(back)), under)
+            floor = b.terrain.kind_in(xs, ("sand",)) | (
+                b.terrain.kind_in(xs, ("stones",)) & ~strict
+            )
+            under = np.where(floor, b.terrain.height(xs), under)
+        under = under.reshape(du.size, -1).max(axis=0)
+        gap = (flat[:, 2] - radius - under).reshape(units, -1)
+        worst = np.minimum(worst, gap.min(axis=1))
+    corners = b._corners
+    if corners.size:
+        for a, end, radius in (
+            (hip, knee, THIGH_RADIUS),
+            (knee, knee + shank_end * (foot - knee), SHANK_RADIUS),
+        ):
+            gap = segment_point_distance(a[:, [0, 2]], end[:, [0, 2]], corners) - radius
+            worst = np.minimum(worst, gap.reshape(units, -1).min(axis=1))
+    return worst.reshape(len(shifts), len(legs))
+
+
+def test_the_compiled_leg_gaps_are_the_numpy_ones_bit_for_bit(monkeypatch):
+    # Every leg-terrain gap the planner measures compiling sand_stones (sand, a doorsill-free
+    # stones case crossed crawling, loaded feet on and off the case), every shift off plan.
+    from quadc.compiler import compile_mission
+    from tests.missions import MISSIONS_DIR
+
+    compiled_gaps = GaitBuilder.leg_gaps_off_plan
+    seen = {"calls": 0, "crawling": 0, "stones": 0}
+
+    def both(self, piece, legs, sigma, shifts):
+        legs = list(legs)
+        gaps = compiled_gaps(self, piece, legs, sigma, shifts)
+        if legs:
+            expected = _numpy_leg_gaps(self, piece, legs, sigma, shifts)
+            assert gaps.tobytes() == expected.tobytes(), (gaps, expected)
+            seen["calls"] += 1
+            seen["crawling"] += piece.gait == "crawling"
+            feet = piece.start.feet[:, 0]
+            seen["stones"] += bool(self.terrain.kind_in(feet, ("stones",)).any())
+        return gaps
+
+    monkeypatch.setattr(GaitBuilder, "leg_gaps_off_plan", both)
+    compile_mission(MISSIONS_DIR / "sand_stones.yaml")
+    assert seen["calls"] > 500 and seen["crawling"] > 20 and seen["stones"] > 50, seen

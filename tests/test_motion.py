@@ -138,3 +138,76 @@ def test_a_swing_that_drops_straight_last_is_c1_and_comes_down_over_its_landing(
         assert np.abs(np.diff(speed)).max() < 1e-2 * speed.max()
         direction = np.diff(path, axis=0) / (speed[:, None] / (s.size - 1))
         assert np.abs(np.diff(direction, axis=0)).max() < 1e-2
+
+
+def _numpy_turns(move, robot):
+    """BodyMove's rolled turns as NumPy computed them before they were compiled."""
+    from quadc.gaits.motion import _ROLL_GRID, rotation_vector, shank_rotations
+
+    sigma = _ROLL_GRID
+    _, pitch = move.body_path(sigma)
+    feet = np.broadcast_to(move.start.feet, (sigma.size, 4, 3)).copy()
+    rolling = move.start.contacts.astype(float)[None, :, None] * robot.foot_radius
+    for _ in range(move._ROLL_ITERATIONS):
+        rot = shank_rotations(robot, pitch, move._ik(robot, sigma, feet))
+        steps = rotation_vector(rot[1:] @ np.swapaxes(rot[:-1], -1, -2))
+        turn = np.concatenate([np.zeros((1, 4, 3)), np.cumsum(steps, axis=0)])
+        feet = move.start.feet + rolling * cross(turn, move.normals[None])
+    return turn
+
+
+def _standing(robot):
+    from quadc.configurations import standard_posture
+    from quadc.gaits.motion import Stance
+
+    posture = standard_posture(robot, "backward_standing")
+    return Stance(
+        posture.base_in_world,
+        0.0,
+        posture.feet_in_base + posture.base_in_world,
+        posture.knees,
+        np.array([True, True, True, False]),  # RH in the air: it does not roll
+        False,
+        "backward_standing",
+    )
+
+
+def test_the_compiled_rolling_is_the_numpy_fixed_point():
+    from quadc.gaits.motion import BodyMove
+    from tests.tables import packaged_robot
+
+    robot = packaged_robot()
+    start = _standing(robot)
+    tilted = np.array([[-np.sin(0.2), 0.0, np.cos(0.2)]] * 4)
+    move = BodyMove(
+        start,
+        start.base + np.array([0.08, 0.03, -0.04]),
+        -0.25,  # a shift with a pitch change: the shanks turn about two axes
+        gait="walking",
+        robot=robot,
+        normals=tilted,
+    )
+    turns = move._turns(robot)
+    expected = _numpy_turns(move, robot)
+    assert np.abs(turns - expected).max() < 1e-13
+    assert np.abs(turns[-1]).max() > 0.05  # the shanks turned
+    rolled = np.linalg.norm(move.end.feet - start.feet, axis=1)
+    assert rolled[:3].min() > 1e-3 and rolled[3] == 0.0  # RH, in the air, does not roll
+
+
+def test_a_body_move_out_of_reach_says_which_leg():
+    from quadc.exceptions import UnreachableError
+    from quadc.gaits.motion import BodyMove
+    from tests.tables import packaged_robot
+
+    robot = packaged_robot()
+    start = _standing(robot)
+    with pytest.raises(UnreachableError, match=r"LF|RF|LH|RH"):
+        BodyMove(
+            start,
+            start.base + np.array([0.0, 0.0, 0.6]),  # the body 0.6 m up: no leg reaches
+            0.0,
+            gait="walking",
+            robot=robot,
+            normals=np.tile([0.0, 0.0, 1.0], (4, 1)),
+        )

@@ -29,7 +29,7 @@ from quadc.gaits.motion import BodyMove, FeetMove, JointMove, Piece, Stance, Sur
 from quadc.geometry import convex_hull, polygon_margins
 from quadc.ik import solve_legs
 from quadc.robot import LEGS, Kinematics, Robot, pitch_quat, quat_to_matrix
-from quadc.terrain import Terrain
+from quadc.terrain import Terrain, _find
 
 #: Margin the planner keeps over the check threshold (stability) [m]: the quasi-static time
 #: law still accelerates the body a little, and the swing leg's own motion shifts the CoM.
@@ -172,6 +172,8 @@ SWING_BOWS = (-0.02, -0.04, -0.06, -0.08, 0.02, 0.04)
 #: approximates them by their axes.
 THIGH_RADIUS = 0.02
 SHANK_RADIUS = 0.018
+#: Where along a thigh or shank the planner samples its axis (fractions from its top).
+_LINK_SAMPLES = np.linspace(0.0, 1.0, 7)
 
 
 def _segment_point_distance(a: np.ndarray, b: np.ndarray, p: np.ndarray) -> np.ndarray:
@@ -181,6 +183,112 @@ def _segment_point_distance(a: np.ndarray, b: np.ndarray, p: np.ndarray) -> np.n
     length2 = np.maximum((ab * ab).sum(axis=-1), 1e-18)
     t = np.clip((ap * ab).sum(axis=-1) / length2, 0.0, 1.0)
     return np.linalg.norm(ap - t[..., None] * ab, axis=-1)
+
+
+@njit(cache=True)
+def _find_near(x0: np.ndarray, v: float, right: bool, hint: int) -> int:
+    """:func:`~quadc.terrain._find`, first trying piece ``hint`` (the last one found)."""
+    if 0 <= hint < x0.size:
+        after = hint + 1 >= x0.size
+        if right:
+            if x0[hint] <= v and (after or x0[hint + 1] > v):
+                return hint
+        elif x0[hint] < v and (after or x0[hint + 1] >= v):
+            return hint
+    return _find(x0, v, right)
+
+
+@njit(cache=True)
+def _value_in(
+    i: int, x: float, a: np.ndarray, b: np.ndarray, x0: np.ndarray, x1: np.ndarray
+) -> float:
+    """Piece ``i``'s value at x, as :func:`~quadc.terrain._lookup` interpolates it."""
+    u = (x - x0[i]) / (x1[i] - x0[i]) if a[i] != b[i] else 0.0
+    return a[i] * (1.0 - u) + b[i] * u
+
+
+@njit(cache=True, error_model="numpy")
+def _leg_gaps(
+    hip: np.ndarray,
+    knee: np.ndarray,
+    foot: np.ndarray,
+    loaded: np.ndarray,
+    shifts: np.ndarray,
+    profile: tuple,
+    crawling: bool,
+    corners: np.ndarray,
+    link: np.ndarray,
+    shank_end: float,
+) -> np.ndarray:
+    """:meth:`GaitBuilder.leg_gaps_off_plan`'s arithmetic, compiled: link points (L, M, 3) of
+    the hips, knees and feet, ``loaded`` feet (L, M), the robot moved by each of ``shifts``
+    (S,); ``profile`` the terrain's pieces (x0, x1, top at both ends, height at both ends,
+    stones, sand); ``link`` the sample fractions (7,) along a link; gaps (S, L) [m]."""
+    x0, x1, t0, t1, h0, h1, stones, sand = profile
+    right = 0  # the piece holding the last point looked up (from the right)
+    across = np.array([-1.0, -0.5, 0.0, 0.5, 1.0])
+    out = np.empty((shifts.size, hip.shape[0]))
+    for si in range(shifts.size):
+        shift = shifts[si]
+        for leg in range(hip.shape[0]):
+            worst = np.inf
+            for m in range(hip.shape[1]):
+                hx, hz = hip[leg, m, 0] + shift, hip[leg, m, 2]
+                kx, kz = knee[leg, m, 0] + shift, knee[leg, m, 2]
+                fx, fz = foot[leg, m, 0] + shift, foot[leg, m, 2]
+                strict = loaded[leg, m] and not stones[_find_near(x0, fx, True, right)]
+                for part in range(2):
+                    radius = THIGH_RADIUS if part == 0 else SHANK_RADIUS
+                    if part == 0:
+                        ax, az, ux, uz = hx, hz, kx - hx, kz - hz
+                    else:
+                        ax, az, ux, uz = kx, kz, fx - kx, fz - kz
+                    for j in range(link.size):
+                        if part == 0:
+                            px, pz = ax + link[j] * ux, az + link[j] * uz
+                        else:
+                            px = ax + link[j] * shank_end * ux
+                            pz = az + link[j] * shank_end * uz
+                        under = -np.inf
+                        for c in range(across.size):
+                            x = px + radius * across[c]
+                            right = _find_near(x0, x, True, right)
+                            left = _find_near(x0, x, False, right)
+                            here = max(
+                                _value_in(right, x, t0, t1, x0, x1),
+                                _value_in(left, x, t0, t1, x0, x1),
+                            )
+                            if part == 1:
+                                if crawling and strict:
+                                    back = x - CRAWL_SHANK_LAG
+                                    k = _find(x0, back, True)
+                                    if stones[k]:
+                                        # The top there, as above.
+                                        j = _find(x0, back, False)
+                                        here = max(
+                                            here,
+                                            max(
+                                                _value_in(k, back, t0, t1, x0, x1),
+                                                _value_in(j, back, t0, t1, x0, x1),
+                                            ),
+                                        )
+                                if sand[right] or (stones[right] and not strict):
+                                    here = _value_in(right, x, h0, h1, x0, x1)
+                            under = max(under, here)
+                        worst = min(worst, pz - radius - under)
+                    if part == 0:
+                        bx, bz = kx, kz
+                    else:
+                        bx, bz = kx + shank_end * ux, kz + shank_end * uz
+                    for c in range(corners.shape[0]):
+                        abx, abz = bx - ax, bz - az
+                        apx, apz = corners[c, 0] - ax, corners[c, 1] - az
+                        length2 = max(abx * abx + abz * abz, 1e-18)
+                        t = min(max((apx * abx + apz * abz) / length2, 0.0), 1.0)
+                        dx, dz = apx - t * abx, apz - t * abz
+                        worst = min(worst, math.sqrt(dx * dx + dz * dz) - radius)
+            out[si, leg] = worst
+    return out
 
 
 @njit(cache=True)
@@ -454,66 +562,33 @@ class GaitBuilder:
         if not leg_list:
             return np.zeros((len(shifts), 0))
         names = [LEGS[leg] for leg in leg_list]
-        hip = np.concatenate([kin.positions[f"{name}_THIGH"] for name in names])
-        knee = np.concatenate([kin.positions[f"{name}_SHANK"] for name in names])
-        foot = np.concatenate([kin.positions[f"{name}_FOOT"] for name in names])
-        # Every shift's copy of the legs after the other's: S × L units of M points each.
         hip, knee, foot = (
-            np.concatenate([p + np.array([shift, 0.0, 0.0]) if shift else p for shift in shifts])
-            for p in (hip, knee, foot)
+            np.stack([kin.positions[f"{name}_{link}"] for name in names])
+            for link in ("THIGH", "SHANK", "FOOT")
         )
-        units = len(shifts) * len(leg_list)
-        s = np.linspace(0.0, 1.0, 7)[None, :, None]
-        shank_end = 1.0 - self.robot.foot_radius / self.robot.legs["LF"].shank
-        thigh = hip[:, None] + s * (knee - hip)[:, None]
-        shank = knee[:, None] + s * shank_end * (foot - knee)[:, None]
+        # Link axes sampled from the hip to the knee and on to where the shank's cylinder
+        # ends above the foot, each point against the highest terrain across its link's
+        # width (a wall beside it counts), then the edges' corners against the axes in the
+        # x–z plane (beside a steep link a corner comes nearer than the terrain below).
         # Over a stones case a shank may meet a loose stone only where its foot reaches for
         # the case floor among them (the checker allows it; DESIGN §3): there only the floor
         # counts. A loaded foot that stands off the case — a sprawled front foot just past
         # it, its shank slanting back over the stones — must clear the largest stone, as the
-        # checker and the physics hold it. In a sand case the sand a foot sinks into: the
-        # end of its shank sinks with it.
-        loaded = np.tile(piece.flags(sigma)[0][:, leg_list].T.ravel(), len(shifts))
-        foot_off_stones = ~self.terrain.kind_in(foot[:, 0], ("stones",))
-        stones_count = np.repeat(loaded & foot_off_stones, s.shape[1])
-        worst = np.full(units, np.inf)
-        for samples, radius, strict_shank in (
-            (thigh, THIGH_RADIUS, None),
-            (shank, SHANK_RADIUS, stones_count),
-        ):
-            flat = samples.reshape(-1, 3)
-            # The highest terrain across the link's width: a wall beside it counts.
-            du = radius * np.array([-1.0, -0.5, 0.0, 0.5, 1.0])
-            xs = (flat[:, 0][None, :] + du[:, None]).ravel()
-            under = self.terrain.top(xs)
-            if strict_shank is not None:
-                strict = np.tile(strict_shank, du.size)
-                if piece.gait == "crawling":
-                    # A crawl lags its plan (MuJoCo: 4-5 cm at a case's end): the stones
-                    # up to CRAWL_SHANK_LAG behind a shank count too.
-                    back = xs - CRAWL_SHANK_LAG
-                    stones_behind = strict & self.terrain.kind_in(back, ("stones",))
-                    under = np.where(
-                        stones_behind, np.maximum(under, self.terrain.top(back)), under
-                    )
-                floor = self.terrain.kind_in(xs, ("sand",)) | (
-                    self.terrain.kind_in(xs, ("stones",)) & ~strict
-                )
-                under = np.where(floor, self.terrain.height(xs), under)
-            under = under.reshape(du.size, -1).max(axis=0)
-            gap = (flat[:, 2] - radius - under).reshape(units, -1)
-            worst = np.minimum(worst, gap.min(axis=1))
-        # The edges' corners against the link's cylinder in the x–z plane: beside a steep
-        # link, a wall's corner comes nearer than the samples straight below show.
-        corners = self._corners
-        if corners.size:
-            for a, b, radius in (
-                (hip, knee, THIGH_RADIUS),
-                (knee, knee + shank_end * (foot - knee), SHANK_RADIUS),
-            ):
-                gap = _segment_point_distance(a[:, [0, 2]], b[:, [0, 2]], corners) - radius
-                worst = np.minimum(worst, gap.reshape(units, -1).min(axis=1))
-        return worst.reshape(len(shifts), len(leg_list))
+        # checker and the physics hold it; crawling, which lags its plan (MuJoCo: 4-5 cm at a
+        # case's end), the stones up to CRAWL_SHANK_LAG behind such a shank count too. In a
+        # sand case the sand a foot sinks into: the end of its shank sinks with it.
+        return _leg_gaps(
+            hip,
+            knee,
+            foot,
+            np.ascontiguousarray(piece.flags(sigma)[0][:, leg_list].T),
+            np.asarray(shifts, dtype=float),
+            self.terrain.piece_table,
+            piece.gait == "crawling",
+            self._corners,
+            _LINK_SAMPLES,
+            1.0 - self.robot.foot_radius / self.robot.legs["LF"].shank,
+        )
 
     def _kinematics(self, piece: Piece, sigma: np.ndarray) -> tuple[Kinematics, np.ndarray]:
         """Link poses and CoM (M, 3) along a piece at one of the planner's σ grids, kept on

@@ -17,14 +17,23 @@ Pieces are timed later (:mod:`quadc.timing`) rest to rest.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
 
 import numpy as np
 from numba import njit
 
-from quadc.ik import solve_legs
-from quadc.robot import LEGS, Robot, cross, pitch_quat, quat_to_matrix
+from quadc.ik import _REACH_SLACK, _leg_table, _solve_feet, solve_legs
+from quadc.robot import (
+    LEGS,
+    Robot,
+    _chain_poses,
+    _quat_to_matrix,
+    cross,
+    pitch_quat,
+    quat_to_matrix,
+)
 from quadc.terrain import _find
 
 
@@ -255,6 +264,88 @@ def _roll_over_kinks(
     return feet
 
 
+@njit(cache=True)
+def _roll_turns(
+    sigma: np.ndarray,
+    base: tuple[np.ndarray, np.ndarray],
+    pitch: tuple[float, float],
+    feet0: np.ndarray,
+    knees: np.ndarray,
+    rolling: np.ndarray,
+    normals: np.ndarray,
+    legs: np.ndarray,
+    slack: float,
+    chain: tuple[np.ndarray, np.ndarray, np.ndarray],
+    iterations: int,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:meth:`BodyMove._turns`'s fixed point, compiled: the body from ``base[0]`` and
+    ``pitch[0]`` to ``base[1]``, ``pitch[1]`` at ``sigma`` (G,), the feet ``feet0`` (4, 3)
+    rolled by ``rolling`` (4,) [m] on ``normals`` (4, 3). Returns the turns (G, 4, 3), the
+    last pass's steps (G-1, 4, 3) and, where the IK refused a target, the feet in the base
+    frame it was given (G, 4, 3), for :func:`~quadc.ik.solve_legs` to report (else empty)."""
+    g = sigma.size
+    body = np.empty((g, 3))
+    quat = np.zeros((g, 4))
+    for k in range(g):
+        for r in range(3):
+            body[k, r] = base[0][r] + sigma[k] * (base[1][r] - base[0][r])
+        half = 0.5 * (pitch[0] + sigma[k] * (pitch[1] - pitch[0]))
+        quat[k, 1] = math.sin(half)
+        quat[k, 3] = math.cos(half)
+    rot = _quat_to_matrix(quat)
+    knee_rows = np.empty((g, 4))
+    for k in range(g):
+        knee_rows[k] = knees
+    feet = np.empty((g, 4, 3))
+    for k in range(g):
+        feet[k] = feet0
+    turn = np.zeros((g, 4, 3))
+    steps = np.zeros((g - 1, 4, 3))
+    in_base = np.empty((g, 4, 3))
+    for _ in range(iterations):
+        for k in range(g):
+            for leg in range(4):
+                for i in range(3):
+                    in_base[k, leg, i] = (
+                        rot[k, 0, i] * (feet[k, leg, 0] - body[k, 0])
+                        + rot[k, 1, i] * (feet[k, leg, 1] - body[k, 1])
+                        + rot[k, 2, i] * (feet[k, leg, 2] - body[k, 2])
+                    )
+        joints, bad = _solve_feet(in_base, knee_rows, legs, slack)
+        if bad.any():
+            return turn, steps, in_base
+        _, rots, _ = _chain_poses(np.zeros((g, 3)), quat, joints, *chain)
+        for k in range(g - 1):
+            for leg in range(4):
+                a, b = rots[3 + 3 * leg, k + 1], rots[3 + 3 * leg, k]
+                m = np.empty((3, 3))
+                for i in range(3):
+                    for j in range(3):
+                        m[i, j] = a[i, 0] * b[j, 0] + a[i, 1] * b[j, 1] + a[i, 2] * b[j, 2]
+                w0 = 0.5 * (m[2, 1] - m[1, 2])
+                w1 = 0.5 * (m[0, 2] - m[2, 0])
+                w2 = 0.5 * (m[1, 0] - m[0, 1])
+                sin = math.sqrt(w0 * w0 + w1 * w1 + w2 * w2)
+                cos = 0.5 * (m[0, 0] + m[1, 1] + m[2, 2] - 1.0)
+                scale = math.atan2(sin, cos) / sin if sin > 1e-12 else 1.0
+                steps[k, leg, 0] = w0 * scale
+                steps[k, leg, 1] = w1 * scale
+                steps[k, leg, 2] = w2 * scale
+        for k in range(1, g):
+            for leg in range(4):
+                for i in range(3):
+                    turn[k, leg, i] = turn[k - 1, leg, i] + steps[k - 1, leg, i]
+        for k in range(g):
+            for leg in range(4):
+                t0, t1, t2 = turn[k, leg, 0], turn[k, leg, 1], turn[k, leg, 2]
+                n0, n1, n2 = normals[leg, 0], normals[leg, 1], normals[leg, 2]
+                r = rolling[leg]
+                feet[k, leg, 0] = feet0[leg, 0] + r * (t1 * n2 - t2 * n1)
+                feet[k, leg, 1] = feet0[leg, 1] + r * (t2 * n0 - t0 * n2)
+                feet[k, leg, 2] = feet0[leg, 2] + r * (t0 * n1 - t1 * n0)
+    return turn, steps, np.empty((0, 4, 3))
+
+
 class BodyMove(Piece):
     """The body moves in a straight line (position and pitch); the loaded feet roll.
 
@@ -333,15 +424,21 @@ class BodyMove(Piece):
         r/leg ≈ 1/20 of the last correction.
         """
         if self._turn_grid is None:
-            sigma = _ROLL_GRID
-            _, pitch = self.body_path(sigma)
-            feet = np.broadcast_to(self.start.feet, (sigma.size, 4, 3)).copy()
-            turn = np.zeros((sigma.size, 4, 3))
-            for _ in range(self._ROLL_ITERATIONS):
-                rot = shank_rotations(robot, pitch, self._ik(robot, sigma, feet))
-                steps = rotation_vector(rot[1:] @ np.swapaxes(rot[:-1], -1, -2))
-                turn = np.concatenate([np.zeros((1, 4, 3)), np.cumsum(steps, axis=0)])
-                feet = self._rolled(robot, turn)
+            turn, steps, refused = _roll_turns(
+                _ROLL_GRID,
+                (np.asarray(self.start.base, dtype=float), self._base_end),
+                (float(self.start.pitch), self._pitch_end),
+                np.ascontiguousarray(self.start.feet, dtype=float),
+                np.asarray(self.start.knees, dtype=float),
+                self.start.contacts.astype(float) * robot.foot_radius,
+                np.ascontiguousarray(self.normals),
+                _leg_table(robot),
+                _REACH_SLACK,
+                robot.chain,
+                self._ROLL_ITERATIONS,
+            )
+            if refused.size:  # the IK refused a target: solve_legs says which, and why
+                solve_legs(robot, refused, self.start.knees, context=self.gait)
             self._turn_grid = turn
             self._path_grid = self._over_kinks(robot, steps) if self._near_kink() else None
         return self._turn_grid
