@@ -38,7 +38,16 @@ from mcap.writer import MCAP0_MAGIC
 #: Writer's default chunk size [bytes].
 CHUNK_SIZE = 1024 * 1024
 # A message record's opcode and length, then channel id, sequence, log and publish time.
-_MESSAGE_HEAD = struct.Struct("<BQHIQQ")
+_HEAD = np.dtype(
+    [
+        ("opcode", "u1"),
+        ("length", "<u8"),
+        ("channel", "<u2"),
+        ("sequence", "<u4"),
+        ("log_time", "<u8"),
+        ("publish_time", "<u8"),
+    ]
+)
 
 
 class _Chunk:
@@ -50,16 +59,17 @@ class _Chunk:
         self.start_time = 0
         self.end_time = 0
         self.count = 0
-        self.index: dict[int, list[tuple[int, int]]] = {}
+        #: Per channel, arrays of (log time, offset in the chunk) rows, in order.
+        self.index: dict[int, list[np.ndarray]] = {}
 
     def add_record(self, record: bytes) -> None:
         self.parts.append(record)
         self.size += len(record)
 
 
-def _message_index(channel_id: int, entries: list[tuple[int, int]]) -> bytes:
+def _message_index(channel_id: int, entries: list[np.ndarray]) -> bytes:
     """A MessageIndex record: (log_time, offset in the chunk) of a channel's messages."""
-    pairs = np.asarray(entries, dtype="<u8").tobytes()
+    pairs = np.concatenate(entries).astype("<u8").tobytes()
     head = struct.pack("<BQHI", Opcode.MESSAGE_INDEX, 6 + len(pairs), channel_id, len(pairs))
     return head + pairs
 
@@ -159,16 +169,27 @@ class McapFile:
             lo, hi = int(span.min()), int(span.max())
             chunk.start_time = lo if chunk.count == 0 else min(chunk.start_time, lo)
             chunk.end_time = max(chunk.end_time, hi)
-            for k, offset, ns in zip(
-                range(begin, stop), offsets.tolist(), span.tolist(), strict=True
-            ):
-                chunk.index.setdefault(channel_ids[k], []).append((ns, offset))
-                chunk.parts.append(
-                    _MESSAGE_HEAD.pack(
-                        Opcode.MESSAGE, 22 + len(data[k]), channel_ids[k], sequences[k], ns, ns
-                    )
-                )
-                chunk.parts.append(data[k])
+            # The records' heads in one array, then each head before its message's data.
+            heads = np.empty(stop - begin, dtype=_HEAD)
+            heads["opcode"] = Opcode.MESSAGE
+            heads["length"] = sizes[begin:stop] - 9
+            heads["channel"] = ids[begin:stop]
+            heads["sequence"] = np.asarray(sequences[begin:stop])
+            heads["log_time"] = span
+            heads["publish_time"] = span
+            packed = heads.tobytes()
+            width = _HEAD.itemsize
+            parts: list[bytes] = [b""] * (2 * (stop - begin))
+            parts[0::2] = [packed[i : i + width] for i in range(0, len(packed), width)]
+            parts[1::2] = data[begin:stop]
+            chunk.parts += parts
+            # Each channel's (log time, offset) pairs, channels in the order they first come.
+            span_ids = ids[begin:stop]
+            firsts = np.unique(span_ids, return_index=True)[1]
+            for channel_id in span_ids[np.sort(firsts)].tolist():
+                mine = span_ids == channel_id
+                pairs = np.column_stack([span[mine], offsets[mine].astype(np.uint64)])
+                chunk.index.setdefault(channel_id, []).append(pairs)
             chunk.count += stop - begin
             chunk.size += int(ends[stop - 1] - before)
             if chunk.size > self._chunk_size:
