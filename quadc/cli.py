@@ -513,19 +513,19 @@ def compile_command(
     encoding: list[Encoding] = []
 
     def encode(traj: Any, robot: Any) -> None:
-        # The files are encoded in one other process while this one checks the table: one,
-        # not one per file, so that the check keeps a core of its own.
+        # Each file is encoded in a process of its own while this one checks the table: the
+        # check's costliest parts were done while the motion was planned (TimeLaw).
         encoders = {"csv": lambda: csv_bytes(traj), "mcap": lambda: mcap_bytes(traj, robot)}
-        encoding.append(Encoding({fmt: encoders[fmt] for fmt in targets}))
+        encoding.extend(Encoding({fmt: encoders[fmt]}) for fmt in targets)
 
     try:
         with busy:
-            compiled = compile_mission(mission, rate_hz=rate, on_table=encode)
+            compiled = compile_mission(mission, rate_hz=rate, on_table=encode, fork=True)
         print_plan(compiled)
         if not compiled.report.ok:
             print_violations(compiled.report, f"{mission.name}: the compiled table fails its check")
             raise Failed(f"{mission.name}: the table is infeasible; nothing was written")
-        files = encoding[0].result()
+        files = {fmt: data for job in encoding for fmt, data in job.result().items()}
     finally:
         for job in encoding:
             job.cancel()

@@ -11,17 +11,19 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from quadc import __version__
 from quadc.capability import check_capability
-from quadc.check import CheckReport, run_checks
+from quadc.check import CheckReport, per_sample, run_checks
+from quadc.check.context import CheckContext, join_rows, take_rows
 from quadc.configurations import Configuration, standard_posture
 from quadc.gaits.builder import GaitBuilder, GaitError
 from quadc.gaits.climbing import body_pose
 from quadc.gaits.crawling import crawl_to
-from quadc.gaits.motion import Piece, Stance
+from quadc.gaits.motion import PathPoints, Piece, Stance
 from quadc.gaits.transitions import (
     from_sprawling,
     resting_pose,
@@ -30,11 +32,12 @@ from quadc.gaits.transitions import (
     to_sprawling,
 )
 from quadc.gaits.walking import walk_to
+from quadc.io.background import Stream
 from quadc.mission import Flat, Mission, load_mission
 from quadc.planner import Plan, make_plan, segment_configuration, switch_for, walk_params
 from quadc.robot import LEGS, Robot, pitch_quat
 from quadc.terrain import Terrain
-from quadc.timing import Samples, body_accel, retime, time_piece
+from quadc.timing import Samples, TimedPiece, body_accel, retime, time_piece
 from quadc.trajectory import TableMeta, Trajectory
 
 
@@ -178,14 +181,202 @@ def _slope_under(terrain: Terrain, piece: Piece) -> float:
     return float(np.abs(terrain.slope_angle(x)).max())
 
 
+#: Rows of settled pieces whose check quantities :class:`TimeLaw` computes together: enough
+#: that the arrays, not the calls, take the time.
+CHECK_BATCH = 2000
+
+
+def _meta(mission: Mission, robot: Robot, rate_hz: int) -> TableMeta:
+    return TableMeta(
+        mission=mission.name,
+        robot=robot.name,
+        urdf_sha256=robot.urdf_sha256,
+        rate_hz=rate_hz,
+        quadc_version=__version__,
+    )
+
+
+def _table(
+    meta: TableMeta,
+    base: np.ndarray,
+    pitch: np.ndarray,
+    joints: np.ndarray,
+    contacts: np.ndarray,
+    body: np.ndarray,
+    configuration: np.ndarray,
+    gait: np.ndarray,
+) -> Trajectory:
+    """The table of sampled rows."""
+    return Trajectory.from_samples(
+        meta,
+        base_position=base,
+        base_quat=pitch_quat(pitch),
+        joints=joints,
+        contacts=contacts,
+        body_contact=body,
+        configuration=np.asarray(configuration).astype(str),
+        gait=np.asarray(gait).astype(str),
+    )
+
+
+class TimeLaw:
+    """The time law of the planner's pieces, fed as the builder settles them
+    (:meth:`GaitBuilder.settle`), so that ``quadc compile`` can do it in another process
+    meanwhile (:class:`~quadc.io.background.Stream`): each piece is timed as it comes, and
+    evaluated at the samples it will have (:func:`~quadc.timing.sample`); :meth:`finish`
+    samples the table and re-times what breaks a limit (:func:`~quadc.timing.retime`).
+
+    On a slope a foot comes down gently (timing.TOUCHDOWN_ACCEL), and the body accelerates
+    less (:func:`~quadc.timing.body_accel`).
+
+    With ``checks``, the checks' costliest per-sample quantities (:data:`quadc.check.
+    PER_SAMPLE`) are computed too, CHECK_BATCH rows at a time, and :meth:`finish` gives them
+    for the whole table, for :func:`~quadc.check.run_checks`; the rows of the first and the
+    last piece (which hold the rests) and of any piece timed again are computed at the end.
+    """
+
+    def __init__(
+        self,
+        robot: Robot,
+        terrain: Terrain,
+        mission: Mission,
+        rate_hz: int,
+        *,
+        checks: bool = False,
+    ) -> None:
+        self.robot = robot
+        self.terrain = terrain
+        self.limits = mission.limits
+        self.rate_hz = rate_hz
+        self.meta = _meta(mission, robot, rate_hz)
+        self.checks = checks
+        self.timed: list[TimedPiece] = []
+        self.points: dict[tuple[int, bytes], tuple[TimedPiece, PathPoints]] = {}
+        self._pending: list[tuple[Piece, PathPoints, np.ndarray, np.ndarray]] = []
+        #: Per piece (by id): its rows as sampled between two others, and their quantities.
+        self._parts: dict[int, tuple[PathPoints, np.ndarray, np.ndarray, dict[str, Any]]] = {}
+
+    def add(self, piece: Piece) -> None:
+        slope = _slope_under(self.terrain, piece)
+        timed = time_piece(
+            self.robot,
+            piece,
+            self.limits.joint_accel,
+            base_accel=body_accel(self.limits.friction, slope),
+            touchdown=slope > 0.0,
+        )
+        self.timed.append(timed)
+        if timed.duration <= 0.0:
+            return
+        # Its samples where it lies between two others (the first and the last piece also
+        # have a rest hold; they are sampled again).
+        grid = timed.on_grid(self.rate_hz)
+        local = np.arange(round(grid.duration * self.rate_hz)) / self.rate_hz
+        points = piece.evaluate(self.robot, grid.sigma_at(local))
+        self.points[(id(timed), local.tobytes())] = timed, points
+        if self.checks:
+            # The labels sample() gives these rows: the piece's, all along.
+            configuration = np.full(local.size, piece.configuration, dtype=object)
+            gait = np.full(local.size, piece.gait, dtype=object)
+            self._pending.append((piece, points, configuration, gait))
+            if sum(p[1].joints.shape[0] for p in self._pending) >= CHECK_BATCH:
+                self._check_pending()
+
+    def _quantities(self, rows: list[tuple[PathPoints, np.ndarray, np.ndarray]]) -> dict[str, Any]:
+        """The checks' per-sample quantities of consecutive rows."""
+        base, pitch, joints, contacts, body = (
+            np.concatenate([getattr(p, name) for p, _, _ in rows])
+            for name in ("base", "pitch", "joints", "contacts", "body_contact")
+        )
+        table = _table(
+            self.meta,
+            base,
+            pitch,
+            joints,
+            contacts,
+            body,
+            np.concatenate([c for _, c, _ in rows]),
+            np.concatenate([g for _, _, g in rows]),
+        )
+        return per_sample(CheckContext(table, self.terrain, self.robot, self.limits))
+
+    def _check_pending(self) -> None:
+        if not self._pending:
+            return
+        values = self._quantities([(p, c, g) for _, p, c, g in self._pending])
+        start = 0
+        for piece, points, configuration, gait in self._pending:
+            rows = slice(start, start + points.joints.shape[0])
+            part = {name: take_rows(value, rows) for name, value in values.items()}
+            self._parts[id(piece)] = points, configuration, gait, part
+            start = rows.stop
+        self._pending = []
+
+    def finish(self) -> tuple[Samples, dict[str, Any]]:
+        """The samples, and with ``checks`` the per-sample quantities of their table."""
+        samples = retime(
+            self.robot, self.timed, self.rate_hz, self.limits.joint_accel, cache=self.points
+        )
+        if not self.checks:
+            return samples, {}
+        self._check_pending()
+        count = samples.time.size
+        firsts = np.searchsorted(samples.piece_index, np.arange(1, len(samples.pieces)))
+        bounds = np.concatenate([[0], firsts, [count]]).tolist()
+        parts = []
+        for k, timed in enumerate(samples.pieces):
+            rows = slice(bounds[k], bounds[k + 1])
+            mine = PathPoints(
+                samples.base[rows],
+                samples.pitch[rows],
+                samples.joints[rows],
+                samples.contacts[rows],
+                samples.body_contact[rows],
+            )
+            known = self._parts.get(id(timed.piece))
+            if known is not None and _same_rows(
+                known, mine, samples.configuration[rows], samples.gait[rows]
+            ):
+                parts.append(known[3])
+            else:  # the first or last piece, or timed again
+                parts.append(
+                    self._quantities([(mine, samples.configuration[rows], samples.gait[rows])])
+                )
+        return samples, {name: join_rows([p[name] for p in parts]) for name in parts[0]}
+
+
+def _same_rows(
+    known: tuple[PathPoints, np.ndarray, np.ndarray, dict[str, Any]],
+    rows: PathPoints,
+    configuration: np.ndarray,
+    gait: np.ndarray,
+) -> bool:
+    points, known_configuration, known_gait, _ = known
+    return (
+        all(
+            np.array_equal(getattr(points, name), getattr(rows, name))
+            for name in ("base", "pitch", "joints", "contacts", "body_contact")
+        )
+        and known_configuration.tolist() == configuration.tolist()
+        and known_gait.tolist() == gait.tolist()
+    )
+
+
 def build_pieces(
-    mission: Mission, terrain: Terrain, robot: Robot, plan: Plan, early_backward: bool = True
+    mission: Mission,
+    terrain: Terrain,
+    robot: Robot,
+    plan: Plan,
+    early_backward: bool = True,
+    on_settled: Callable[[Piece], object] | None = None,
 ) -> GaitBuilder:
     """Carry out the plan's actions; the builder holds the pieces. ``early_backward``: see
-    :func:`_switch_rule`."""
+    :func:`_switch_rule`; ``on_settled``: called with each piece, in order, once no
+    backtracking can take it back (:meth:`GaitBuilder.settle`)."""
     b = GaitBuilder(
         robot, terrain, initial_stance(robot, terrain, mission), mission.limits.stability_margin
     )
+    b.on_settled = on_settled
     rule = _switch_rule(b, terrain, early_backward)
     for action in plan.actions:
         where = f"x = {b.stance.base[0]:.3f} m"
@@ -200,6 +391,7 @@ def build_pieces(
             crawl_to(b, action.x)
         elif action.kind == "from_sprawling":
             from_sprawling(b, where)
+        b.settle()
     return b
 
 
@@ -209,12 +401,18 @@ def compile_mission(
     robot: Robot | None = None,
     rate_hz: int | None = None,
     on_table: Callable[[Trajectory, Robot], object] | None = None,
+    fork: bool = False,
 ) -> Compiled:
     """Compile a mission into a checked table.
 
     Args:
         on_table: called with the table and the robot once the table exists, before it is
             checked (``quadc compile`` starts encoding its files there).
+        fork: time and sample the pieces in a forked process while the planner goes on,
+            with the checks' costliest quantities (:class:`TimeLaw`; ``quadc compile`` does,
+            on two cores): the same table and verdict, sooner (the statics QP warm-starts
+            from its last solve in a process, so its figures can differ by ~1e-11).
+            Not for a program whose other threads a fork would leave behind.
 
     Raises:
         MissionError: the mission file is malformed (exit 2).
@@ -227,50 +425,45 @@ def compile_mission(
     terrain = Terrain.from_mission(mission)
     check_capability(mission, terrain, robot)
     plan = make_plan(mission, terrain, robot)
+    rate = rate_hz or mission.rate_hz
+
+    def build(early_backward: bool) -> tuple[GaitBuilder, Stream]:
+        law = Stream(TimeLaw(robot, terrain, mission, rate, checks=fork), fork=fork)
+        try:
+            return build_pieces(mission, terrain, robot, plan, early_backward, law.add), law
+        except BaseException:
+            law.cancel()
+            raise
+
     try:
-        builder = build_pieces(mission, terrain, robot, plan)
+        builder, law = build(True)
     except GaitError as err:
         # The knees turned backward early change where the feet come to the next obstacle;
         # at the edge of reach (steep stairs after a doorsill) only the other way may fit.
         try:
-            builder = build_pieces(mission, terrain, robot, plan, early_backward=False)
+            builder, law = build(False)
         except GaitError:
             raise err from None
-    accel = mission.limits.joint_accel
-    friction = mission.limits.friction
-    slopes = [_slope_under(terrain, piece) for piece in builder.pieces]
-    timed = [
-        # On a slope a foot comes down gently (timing.TOUCHDOWN_ACCEL).
-        time_piece(
-            robot, piece, accel, base_accel=body_accel(friction, slope), touchdown=slope > 0.0
-        )
-        for piece, slope in zip(builder.pieces, slopes, strict=True)
-    ]
-    rate = rate_hz or mission.rate_hz
-    samples = retime(robot, timed, rate, accel)
-    meta = TableMeta(
-        mission=mission.name,
-        robot=robot.name,
-        urdf_sha256=robot.urdf_sha256,
-        rate_hz=rate,
-        quadc_version=__version__,
-    )
-    trajectory = Trajectory.from_samples(
-        meta,
-        base_position=samples.base,
-        base_quat=pitch_quat(samples.pitch),
-        joints=samples.joints,
-        contacts=samples.contacts,
-        body_contact=samples.body_contact,
-        configuration=samples.configuration.astype(str),
-        gait=samples.gait.astype(str),
+    try:
+        samples, given = law.result()
+    finally:
+        law.cancel()
+    trajectory = _table(
+        _meta(mission, robot, rate),
+        samples.base,
+        samples.pitch,
+        samples.joints,
+        samples.contacts,
+        samples.body_contact,
+        samples.configuration,
+        samples.gait,
     )
     if on_table is not None:
         on_table(trajectory, robot)
-    report = run_checks(trajectory, terrain, robot, mission.limits)
+    report = run_checks(trajectory, terrain, robot, mission.limits, given=given)
     return Compiled(
         mission, terrain, robot, plan, samples, trajectory, report, tuple(builder.events)
     )
 
 
-__all__ = ["Compiled", "build_pieces", "compile_mission", "initial_stance"]
+__all__ = ["Compiled", "TimeLaw", "build_pieces", "compile_mission", "initial_stance"]

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import hashlib
 import math
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
 from functools import cached_property
 from importlib import resources
@@ -243,6 +244,24 @@ class Leg:
         return shortest, l1 + l2
 
 
+class _Rows(Mapping[str, np.ndarray]):
+    """Names → rows of one array, looked up when asked for (the poses of
+    :meth:`Robot.kinematics`, thousands of times per compile)."""
+
+    def __init__(self, array: np.ndarray, rows: dict[str, int]) -> None:
+        self._array = array
+        self._rows = rows
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        return self._array[self._rows[name]]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._rows)
+
+    def __len__(self) -> int:
+        return len(self._rows)
+
+
 @dataclass(frozen=True)
 class Kinematics:
     """Poses of every link for N samples, all in the world frame.
@@ -253,12 +272,14 @@ class Kinematics:
         axes: joint name → (N, 3) unit joint axis.
     """
 
-    positions: dict[str, np.ndarray]
-    rotations: dict[str, np.ndarray]
-    axes: dict[str, np.ndarray] = field(default_factory=dict)
-    #: The arrays :func:`_chain_poses` returned (link positions, rotations), which the
-    #: dictionaries are views of, when these poses came from :meth:`Robot.kinematics`.
-    chain: tuple[np.ndarray, np.ndarray] | None = field(default=None, compare=False, repr=False)
+    positions: Mapping[str, np.ndarray]
+    rotations: Mapping[str, np.ndarray]
+    axes: Mapping[str, np.ndarray] = field(default_factory=dict)
+    #: The arrays :func:`_chain_poses` returned (link positions, rotations, joint axes), which
+    #: the mappings are views of, when these poses came from :meth:`Robot.kinematics`.
+    chain: tuple[np.ndarray, np.ndarray, np.ndarray] | None = field(
+        default=None, compare=False, repr=False
+    )
 
     def feet(self) -> np.ndarray:
         """Foot centres (N, 4, 3), legs in :data:`LEGS` order [m]."""
@@ -474,19 +495,31 @@ class Robot:
             np.ascontiguousarray(joints),
             *self._chain,
         )
-        positions = {"base": pos[0]}
-        rotations = {"base": rot[0]}
+        positions, rotations, axes = self._chain_rows
+        return Kinematics(
+            _Rows(pos, positions),
+            _Rows(rot, rotations),
+            _Rows(world_axes, axes),
+            chain=(pos, rot, world_axes),
+        )
+
+    @cached_property
+    def _chain_rows(self) -> tuple[dict[str, int], dict[str, int], dict[str, int]]:
+        """Which row of :func:`_chain_poses`'s positions, rotations and axes each link's or
+        joint's is."""
+        positions = {"base": 0}
+        rotations = {"base": 0}
         axes = {}
         for i, leg in enumerate(LEGS):
-            positions[f"{leg}_WHEEL"] = pos[1 + 5 * i]
-            rotations[f"{leg}_WHEEL"] = rot[0]
+            positions[f"{leg}_WHEEL"] = 1 + 5 * i
+            rotations[f"{leg}_WHEEL"] = 0
             for j, kind in enumerate(LINK_KINDS[:3]):
-                positions[f"{leg}_{kind}"] = pos[2 + 5 * i + j]
-                rotations[f"{leg}_{kind}"] = rot[1 + 3 * i + j]
-                axes[self.legs[leg].joints[j]] = world_axes[3 * i + j]
-            positions[f"{leg}_FOOT"] = pos[5 + 5 * i]
-            rotations[f"{leg}_FOOT"] = rot[3 + 3 * i]
-        return Kinematics(positions, rotations, axes, chain=(pos, rot))
+                positions[f"{leg}_{kind}"] = 2 + 5 * i + j
+                rotations[f"{leg}_{kind}"] = 1 + 3 * i + j
+                axes[self.legs[leg].joints[j]] = 3 * i + j
+            positions[f"{leg}_FOOT"] = 5 + 5 * i
+            rotations[f"{leg}_FOOT"] = 3 + 3 * i
+        return positions, rotations, axes
 
     @property
     def chain(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -520,13 +553,20 @@ class Robot:
         """Centre of mass (N, 3) of the whole robot [m], compiled (:func:`_com`)."""
         masses, levers, pos_rows, rot_rows = self._com_bodies
         if kin.chain is not None:
-            pos, rot = kin.chain
+            pos, rot, _ = kin.chain
         else:
             names = list(self._body_mass)
             pos = np.stack([kin.positions[name] for name in names])
             rot = np.stack([kin.rotations[name] for name in names])
             pos_rows = rot_rows = np.arange(len(names))
         return _com(pos, rot, pos_rows, rot_rows, masses, levers, self.mass)
+
+    @property
+    def com_bodies(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """What the compiled CoM (:func:`_com`) takes: the moving bodies' masses (B,), their
+        centres in their frames (B, 3), and their frames' rows in :func:`_chain_poses`'
+        positions and rotations (B,)."""
+        return self._com_bodies
 
     @cached_property
     def _com_bodies(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:

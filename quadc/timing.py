@@ -26,16 +26,18 @@ Between its grid points the time law's arc length maps to σ by a monotone cubic
 linear map the joints' speed would jump at every grid point, which the sampled table's second
 differences see as accelerations 10 % over the limit (and a 1 kHz sampling as five times it).
 
-Samples are then taken at t = k / rate; at each, the piece is evaluated exactly at its σ.
+Each piece is then stretched to a whole number of sample periods (at most one more, a few
+per mille of a typical piece), so that it starts and ends on a sample, at rest, and its samples
+are its own wherever it lies in the table; samples are taken at t = k / rate, and at each the
+piece is evaluated exactly at its σ.
 The first and last samples are held at rest for :data:`REST_HOLD` so a robot standing still
 before and after the table sees no jump.
 """
 
 from __future__ import annotations
 
-import itertools
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from numba import njit
@@ -99,6 +101,18 @@ class TimedPiece:
     @property
     def length(self) -> float:
         return float(self.arc[-1])
+
+    def on_grid(self, rate_hz: int) -> TimedPiece:
+        """The same time law stretched to a whole number of sample periods (at least one),
+        every time in proportion: the piece then starts and ends on a sample, at rest."""
+        periods = max(math.ceil(self.duration * rate_hz - 1e-9), 1)
+        duration = periods / rate_hz
+        if duration == self.duration:
+            return self
+        stretch = duration / self.duration
+        return replace(
+            self, times=self.times * stretch, speeds=self.speeds / stretch, duration=duration
+        )
 
     def arc_at(self, t: np.ndarray) -> np.ndarray:
         """Arc length travelled after time t (M,) of the piece [rad].
@@ -363,21 +377,6 @@ class Samples:
     piece_index: np.ndarray
 
 
-def _inner_flags(piece: Piece) -> np.ndarray:
-    """Loaded feet and body resting (5,) inside a piece (at σ = 0.5), kept on the piece."""
-    if "_inner_flags" not in piece.__dict__:
-        contacts, body = piece.flags(np.array([0.5]))
-        piece.__dict__["_inner_flags"] = np.append(contacts[0], body[0])
-    return piece.__dict__["_inner_flags"]
-
-
-def _transient_contact(first: Piece, second: Piece) -> bool:
-    """Does a contact exist only at the junction of two pieces (made, then released)?"""
-    at = np.append(first.end.contacts, first.end.body_contact)
-    during = _inner_flags(first) | _inner_flags(second)
-    return bool((at & ~during).any())
-
-
 def sample(
     robot: Robot,
     timed: list[TimedPiece],
@@ -386,26 +385,24 @@ def sample(
 ) -> Samples:
     """Sample timed pieces at ``rate_hz``, with a rest hold at both ends.
 
+    Each piece is stretched to a whole number of sample periods (:meth:`TimedPiece.on_grid`),
+    so that it starts on a sample and its samples are its own, wherever it lies in the table:
+    the first at rest where the piece before it ends (its start stance: a contact made there
+    and released by the piece shows for that sample), the rest at k / rate of its own time.
+
     Args:
-        cache: path points of timed pieces at local times, kept between calls: a piece
-            sampled at the same times as in the call before is not evaluated again.
+        cache: path points of timed pieces, kept between calls: a piece sampled in the call
+            before is not evaluated again.
     """
     used: dict[tuple[int, bytes], tuple[TimedPiece, PathPoints]] = {}
     timed = [t for t in timed if t.duration > 0.0] or timed[:1]
-    durations = np.array([t.duration for t in timed])
-    # A contact made at the end of one piece and released by the next would exist for an
-    # instant between two samples; dwell there for one sample so the table shows it.
-    dwell = (
-        np.array(
-            [_transient_contact(a.piece, b.piece) for a, b in itertools.pairwise(timed)] + [False]
-        )
-        / rate_hz
-    )
-    starts = REST_HOLD + np.concatenate([[0.0], np.cumsum(durations + dwell)[:-1]])
-    total = REST_HOLD + float(durations.sum() + dwell.sum()) + REST_HOLD
-    count = int(np.ceil(total * rate_hz - 1e-9)) + 1
+    grid = [t.on_grid(rate_hz) if t.duration > 0.0 else t for t in timed]
+    periods = np.array([round(t.duration * rate_hz) for t in grid], dtype=np.int64)
+    hold = math.ceil(REST_HOLD * rate_hz - 1e-9)
+    starts = hold + np.concatenate([[0], np.cumsum(periods)[:-1]])
+    end = hold + int(periods.sum())
+    count = end + hold + 1
     time = np.arange(count) / rate_hz
-    index = np.clip(np.searchsorted(starts, time, side="right") - 1, 0, len(timed) - 1)
     base = np.empty((count, 3))
     pitch = np.empty(count)
     joints = np.empty((count, 12))
@@ -413,37 +410,39 @@ def sample(
     body = np.empty(count, dtype=bool)
     configuration = np.empty(count, dtype=object)
     gait = np.empty(count, dtype=object)
-    # index is sorted: piece k's rows are one run.
-    bounds = np.searchsorted(index, np.arange(len(timed) + 1))
-    for k, piece in enumerate(timed):
+    # Piece k has the rows from its start to the next one's; the first also the hold before
+    # it, the last the hold after it.
+    bounds = np.concatenate([[0], starts[1:], [count]])
+    for k, (original, piece) in enumerate(zip(timed, grid, strict=True)):
         rows = slice(int(bounds[k]), int(bounds[k + 1]))
-        if rows.start == rows.stop:
-            continue
-        local = time[rows] - starts[k]
-        key = (id(piece), local.tobytes())
+        local = (np.arange(rows.start, rows.stop) - starts[k]) / rate_hz
+        key = (id(original), local.tobytes())
         if cache is not None and key in cache:
             points = cache[key][1]
         else:
             points = piece.piece.evaluate(robot, piece.sigma_at(local))
-        used[key] = piece, points  # the piece kept alive with it: its id stays its own
+        used[key] = original, points  # the piece kept alive with it: its id stays its own
         base[rows] = points.base
         pitch[rows] = points.pitch
         joints[rows] = points.joints
         contacts[rows] = points.contacts
         body[rows] = points.body_contact
-        moving = (local > 0.0) & (local < piece.duration)
+        # A piece's first sample is the rest where the one before it ends: it is labelled as
+        # the piece, so that only the holds at both ends of the table stand.
+        moving = ((local > 0.0) | ((local == 0.0) & (k > 0))) & (local < piece.duration)
         configuration[rows] = np.where(
             moving,
             piece.piece.configuration,
             np.where(local <= 0.0, piece.piece.start.configuration, piece.piece.end.configuration),
         )
         gait[rows] = np.where(moving, piece.piece.gait, "stand")
+    index = np.repeat(np.arange(len(grid)), np.diff(bounds))
     # The rest holds at both ends.
-    first = time < REST_HOLD
-    last = time >= starts[-1] + durations[-1]
+    first = np.arange(count) < hold
+    last = np.arange(count) >= end
     gait[first] = "stand"
     gait[last] = "stand"
-    configuration[last] = timed[-1].piece.end.configuration
+    configuration[last] = grid[-1].piece.end.configuration
     if cache is not None:
         cache.clear()
         cache.update(used)
@@ -459,7 +458,7 @@ def sample(
         body,
         configuration,
         gait,
-        tuple(timed),
+        tuple(grid),
         bound,
         piece_index,
     )
@@ -506,7 +505,12 @@ RETIME_SCALES = (0.6, 0.95)
 
 
 def retime(
-    robot: Robot, timed: list[TimedPiece], rate_hz: int, joint_accel: float, rounds: int = 10
+    robot: Robot,
+    timed: list[TimedPiece],
+    rate_hz: int,
+    joint_accel: float,
+    rounds: int = 10,
+    cache: dict[tuple[int, bytes], tuple[TimedPiece, PathPoints]] | None = None,
 ) -> Samples:
     """Sample the timed pieces; re-time, more gently, any piece whose samples break a limit.
 
@@ -516,11 +520,12 @@ def retime(
     limit between grid points. Each round, the pieces whose samples enter a breaking sample's
     differences (its own, and its neighbours' at a junction) are timed again with their
     accelerations scaled down by as much as the worst such sample is over
-    (:data:`RETIME_TARGET`), until the samples keep the limits.
+    (:data:`RETIME_TARGET`), until the samples keep the limits. ``cache``: path points
+    already evaluated, as :func:`sample` takes them.
     """
     scales = [1.0] * len(timed)
     timed = list(timed)
-    cache: dict[tuple[int, bytes], tuple[TimedPiece, PathPoints]] = {}
+    cache = {} if cache is None else cache
     samples = sample(robot, timed, rate_hz, cache)
     for _ in range(rounds):
         bad = np.flatnonzero(limit_excess(samples, robot, joint_accel))

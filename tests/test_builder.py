@@ -549,3 +549,102 @@ def test_the_compiled_leg_gaps_are_the_numpy_ones_bit_for_bit(monkeypatch):
     monkeypatch.setattr(GaitBuilder, "leg_gaps_off_plan", both)
     compile_mission(MISSIONS_DIR / "sand_stones.yaml")
     assert seen["calls"] > 500 and seen["crawling"] > 20 and seen["stones"] > 50, seen
+
+
+def _numpy_fit_com(b, com_xy, base_z, pitch, landing):
+    """GaitBuilder._fit_com as NumPy computed it before it was compiled."""
+    from quadc.ik import solve_legs
+    from quadc.robot import pitch_quat, quat_to_matrix
+
+    base = np.array([b.stance.base[0], b.stance.base[1], base_z])
+    quat = pitch_quat(np.array([pitch]))[0]
+    rot = quat_to_matrix(quat[None])[0]
+    before = None
+    for _ in range(30):
+        base[2] = b.fit_height(np.array([base[0], base[1], base_z]), pitch, b.stance.feet)
+        if landing is not None:
+            base[2] = min(base[2], b.fit_height(base, pitch, landing))
+        joints = solve_legs(b.robot, (b.stance.feet - base) @ rot, b.stance.knees)[0]
+        kin = b.robot.kinematics(base[None], quat[None], joints[None])
+        com = b.robot.com(kin)[0, :2]
+        error = com_xy - com
+        gain = np.ones(2)
+        if before is not None:
+            moved = base[:2] - before[0]
+            measured = np.abs(moved) > 1e-12
+            gain[measured] = (com - before[1])[measured] / moved[measured]
+            gain = np.clip(gain, 0.5, 2.0)
+        before = base[:2].copy(), com
+        base[:2] += error / gain
+        if np.abs(error).max() < 1e-9:
+            break
+    return base
+
+
+@pytest.mark.parametrize("dx, dy, dz, pitch", [(0.05, 0.03, 0.0, 0.0), (-0.04, -0.05, -0.03, -0.2)])
+def test_the_compiled_body_fit_is_the_numpy_one(builder, dx, dy, dz, pitch):
+    from quadc.robot import pitch_quat
+
+    b = builder
+    kin = b.robot.kinematics(
+        b.stance.base[None], pitch_quat(np.array([0.0])), b.stance.solve(b.robot)[None]
+    )
+    target = b.robot.com(kin)[0, :2] + np.array([dx, dy])
+    landing = b.stance.feet.copy()
+    landing[0, 0] += 0.1
+    for land in (None, landing):
+        base_z = float(b.stance.base[2]) + dz
+        got = b._fit_com(target, base_z, pitch, land)
+        expected = _numpy_fit_com(b, target, base_z, pitch, land)
+        assert np.abs(got - expected).max() < 1e-12
+        # The CoM is where it was asked for.
+        joints = b.stance.with_(base=got, pitch=pitch).solve(b.robot)
+        com = b.robot.com(
+            b.robot.kinematics(got[None], pitch_quat(np.array([pitch])), joints[None])
+        )
+        assert np.abs(com[0, :2] - target).max() < 1e-8
+
+
+def test_a_body_fit_out_of_reach_says_which_leg(builder):
+    from quadc.exceptions import UnreachableError
+
+    b = builder
+    with pytest.raises(UnreachableError, match=r"LF|RF|LH|RH"):
+        b._fit_com(b.stance.base[:2] + np.array([0.9, 0.0]), float(b.stance.base[2]), 0.0, None)
+
+
+def test_the_compiled_tripod_torques_are_the_statics_ones(monkeypatch):
+    # τ = g(q) - Σ Jᵀ f with the CoM's barycentric loads on three feet, as the checker's
+    # statics functions give them, along every three-legged piece compiling stairs_down.
+    from quadc.check.statics import contact_jacobians, contact_points
+    from quadc.compiler import compile_mission
+    from quadc.gaits.builder import _PROBE
+    from tests.missions import MISSIONS_DIR
+
+    compiled_torque = GaitBuilder.tripod_torque_fraction
+    seen = []
+
+    def both(self, piece, support):
+        got = compiled_torque(self, piece, support)
+        legs = np.flatnonzero(support)
+        if legs.size == 3:
+            kin, com = self._kinematics(piece, _PROBE)
+            contact = contact_points(self.robot, kin, np.tile([0.0, 0.0, 1.0], (_PROBE.size, 8, 1)))
+            jac = contact_jacobians(self.robot, kin, contact)
+            tri = contact[:, legs, :2]
+            a = np.stack([tri[:, :, 0], tri[:, :, 1], np.ones(tri.shape[:2])], axis=1)
+            rhs = np.stack([com[:, 0], com[:, 1], np.ones(com.shape[0])], axis=1)
+            weights = np.linalg.solve(a, rhs[..., None])[..., 0]
+            torques = self.robot.gravity_torques(kin)
+            for k, leg in enumerate(legs):
+                force = np.zeros((weights.shape[0], 3))
+                force[:, 2] = weights[:, k] * self.robot.mass * self.robot.gravity
+                torques[:, 3 * leg : 3 * leg + 3] -= np.einsum("mcj,mc->mj", jac[:, leg], force)
+            expected = float(np.abs(torques / self.robot.effort_limit).max())
+            assert abs(got - expected) < 1e-12
+            seen.append(got)
+        return got
+
+    monkeypatch.setattr(GaitBuilder, "tripod_torque_fraction", both)
+    compile_mission(MISSIONS_DIR / "stairs_down.yaml")
+    assert len(seen) > 100 and max(seen) > 0.3

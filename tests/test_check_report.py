@@ -130,3 +130,43 @@ def test_forked_on_a_long_table_some_checks_run_in_another_process_and_report_al
         ran[name] = report(context(), {name: pid[name]}, fork=True).summary["pid"]
     for name in CHECKS:
         assert (ran[name] != os.getpid()) == (name in check.ALONGSIDE), name
+
+
+def test_the_costliest_quantities_of_parts_of_a_table_join_into_the_wholes():
+    # quadc compile computes them piece by piece (compiler.TimeLaw): each sample's rows are
+    # its own, so the parts' quantities joined are the whole table's.
+    import dataclasses
+    import itertools
+
+    from quadc.check import PER_SAMPLE, CheckContext, per_sample, report
+    from quadc.check.context import join_rows, take_rows
+    from tests.missions import compiled
+
+    result = compiled("gap")
+    traj = result.trajectory
+    ctx = CheckContext(traj, result.terrain, result.robot, result.mission.limits)
+    whole = per_sample(ctx)
+    assert set(whole) == set(PER_SAMPLE)
+    cuts = [0, 700, 702, 2900, traj.n]
+    parts = [
+        per_sample(
+            CheckContext(traj.slice(a, b), result.terrain, result.robot, result.mission.limits)
+        )
+        for a, b in itertools.pairwise(cuts)
+    ]
+    for name, value in whole.items():
+        joined = join_rows([p[name] for p in parts])
+        again = join_rows([take_rows(value, slice(a, b)) for a, b in itertools.pairwise(cuts)])
+        fields = [f.name for f in dataclasses.fields(value)]
+        for f in fields:
+            x, y, z = (getattr(v, f) if f else v for v in (joined, value, again))
+            assert x.shape == y.shape and z.tobytes() == y.tobytes(), (name, f)
+            if f in ("forces", "torques"):
+                continue  # the least-torque forces are not unique (four feet share a load)
+            if x.dtype == object:
+                assert x.tolist() == y.tolist(), (name, f)
+            else:
+                assert np.allclose(x, y, rtol=0.0, atol=1e-8, equal_nan=True), (name, f)
+    # Given to the check, they are what it uses.
+    given = run_checks(traj, result.terrain, result.robot, result.mission.limits, given=whole)
+    assert given.to_json() == report(ctx).to_json()

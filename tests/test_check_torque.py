@@ -112,7 +112,8 @@ def test_a_solver_failure_is_reported_never_replaced() -> None:
     solved[10:13] = False
     failure = statics.failure.copy()
     failure[10:13] = "friction cone"
-    ctx.__dict__["statics"] = dataclasses.replace(statics, solved=solved, failure=failure)
+    failed = dataclasses.replace(statics, solved=solved, failure=failure)
+    ctx = CheckContext(shift_table(), flat_terrain(), packaged_robot(), given={"statics": failed})
     result = torque.check(ctx)
     (v,) = result.violations
     assert v.kind == "friction" and v.samples == 3 and v.time == ctx.time[10]

@@ -86,8 +86,9 @@ def test_a_table_failing_its_check_is_not_written_and_its_encoding_stops(tmp_pat
 
     real = quadc.compiler.run_checks
 
-    def strict(trajectory, terrain, robot, limits):  # a margin no static gait keeps
-        return real(trajectory, terrain, robot, dataclasses.replace(limits, stability_margin=0.3))
+    def strict(trajectory, terrain, robot, limits, **given):  # a margin no static gait keeps
+        limits = dataclasses.replace(limits, stability_margin=0.3)
+        return real(trajectory, terrain, robot, limits, **given)
 
     monkeypatch.setattr(quadc.compiler, "run_checks", strict)
     result = _run("compile", GAP, "-o", str(tmp_path / "out"))

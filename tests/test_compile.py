@@ -10,7 +10,7 @@ from quadc.check import run_checks
 from quadc.compiler import compile_mission
 from quadc.exceptions import CapabilityError
 from quadc.gaits import crawling
-from quadc.gaits.builder import REPLAY_CREEP, GaitError
+from quadc.gaits.builder import REPLAY_CREEP, GaitBuilder, GaitError
 from quadc.gaits.climbing import EDGE_MARGIN
 from quadc.gaits.transitions import SPREAD
 from quadc.io.csv import csv_bytes, parse_csv
@@ -243,7 +243,8 @@ def test_the_robot_goes_down_onto_its_wheels_allowing_for_its_creep_ahead(name, 
     offset = hip_x + SPREAD + SHANK_EDGE_CLEARANCE + creep
     assert case - sprawl.x == pytest.approx(offset, abs=1e-9)
     feet = robot.kinematics(traj.base_position, traj.base_quat, traj.joints).feet()[:, :2, 0]
-    sprawled = np.flatnonzero((traj.configuration == "sprawling") & (traj.gait == "stand"))
+    # The crawl's first sample: the robot at rest, sprawled, its feet where the switch left them.
+    sprawled = np.flatnonzero((traj.configuration == "sprawling") & (traj.gait == "crawling"))
     margin = robot.foot_radius + EDGE_MARGIN + creep
     assert case - feet[sprawled[0]].max() == pytest.approx(margin, abs=1e-6)
 
@@ -366,6 +367,49 @@ def test_compiling_twice_gives_identical_tables():
     first = csv_bytes(compiled("gap").trajectory)
     again = csv_bytes(compile_mission(compiled("gap").mission).trajectory)
     assert first == again
+
+
+def test_the_time_law_done_in_another_process_meanwhile_gives_the_same_table(monkeypatch):
+    # quadc compile times and samples the pieces in a forked process as the planner settles
+    # them; the table is the same, and its pieces are the planner's own objects.
+    from quadc import compiler
+
+    builders = []
+    build = compiler.build_pieces
+
+    def keep(*args, **kwargs):
+        builders.append(build(*args, **kwargs))
+        return builders[-1]
+
+    reference = compiled("sand_stones")
+    monkeypatch.setattr(compiler, "build_pieces", keep)
+    forked = compile_mission(reference.mission, fork=True)
+    assert csv_bytes(forked.trajectory) == csv_bytes(reference.trajectory)
+    assert forked.report.ok and forked.samples.bound == reference.samples.bound
+    # The checks' costliest quantities were computed there too, piece by piece: the same
+    # verdict (the statics QP warm-starts from its last solve in a process: ~1e-9 apart).
+    assert forked.report.violations == reference.report.violations
+    assert forked.report.summary.keys() == reference.report.summary.keys()
+    for name, curve in reference.report.series.items():
+        assert np.allclose(forked.report.series[name], curve, rtol=0.0, atol=1e-8), name
+    (builder,) = builders
+    assert builder._settled == len(builder.pieces)  # every piece was handed over
+    mine = {id(p) for p in builder.pieces}
+    assert all(id(t.piece) in mine for t in forked.samples.pieces)
+
+
+def test_a_settled_piece_cannot_be_taken_back():
+    result = compiled("gap")
+    b = GaitBuilder(result.robot, result.terrain, result.samples.pieces[0].piece.start, 0.03)
+    got = []
+    b.on_settled = got.append
+    mark = b.mark()
+    b.pieces.append(result.samples.pieces[0].piece)
+    b.settle()
+    b.settle()  # nothing new: nothing handed over again
+    assert got == [result.samples.pieces[0].piece]
+    with pytest.raises(AssertionError, match="settled"):
+        b.undo(mark)
 
 
 def test_a_mission_beyond_reach_fails_naming_the_segment():

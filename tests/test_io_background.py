@@ -11,7 +11,7 @@ import time
 import pytest
 
 from quadc.exceptions import TableError
-from quadc.io.background import Encoding
+from quadc.io.background import Encoding, Stream
 
 
 def test_the_bytes_come_back_in_the_encoders_order():
@@ -84,3 +84,46 @@ def test_quadc_errors_pickle_with_their_fields():
     back = pickle.loads(pickle.dumps(err))
     assert type(back) is TableError
     assert str(back) == str(err) and back.__dict__ == err.__dict__
+
+
+class _Collect:
+    """A Stream consumer: the items it got, where it ran, and pairs naming the items."""
+
+    def __init__(self, fail_at: int | None = None) -> None:
+        self.items: list[object] = []
+        self.fail_at = fail_at
+
+    def add(self, item: object) -> None:
+        if len(self.items) == self.fail_at:
+            raise TableError("t.csv", f"item {len(self.items)} is bad")
+        self.items.append(item)
+
+    def finish(self) -> tuple[int, list[tuple[object, int]], bytes]:
+        return os.getpid(), [(item, k) for k, item in enumerate(self.items)], b"x" * (1 << 20)
+
+
+@pytest.mark.parametrize("fork", [True, False])
+def test_a_stream_returns_the_parents_own_items(fork):
+    items = [{"piece": k, "data": list(range(k))} for k in range(50)]
+    stream = Stream(_Collect(), fork=fork)
+    for item in items:
+        stream.add(item)
+    pid, pairs, big = stream.result()
+    assert (pid != os.getpid()) == fork  # consumed in another process, or here
+    assert [k for _, k in pairs] == list(range(50)) and len(big) == 1 << 20
+    assert all(got is item for (got, _), item in zip(pairs, items, strict=True))
+
+
+def test_a_streams_error_is_raised_here_as_itself():
+    stream = Stream(_Collect(fail_at=3))
+    for k in range(10):
+        stream.add(k)
+    with pytest.raises(TableError, match="item 3 is bad"):
+        stream.result()
+
+
+def test_a_cancelled_stream_stops_its_process():
+    stream = Stream(_Collect())
+    stream.add(1)
+    stream.cancel()
+    assert stream._process is not None and not stream._process.is_alive()

@@ -211,3 +211,19 @@ def test_a_body_move_out_of_reach_says_which_leg():
             robot=robot,
             normals=np.tile([0.0, 0.0, 1.0], (4, 1)),
         )
+
+
+def test_the_compiled_shank_rotations_are_the_kinematics_bit_for_bit():
+    from quadc.gaits.motion import _shank_rotations
+    from quadc.robot import _chain_poses
+    from tests.tables import packaged_robot
+
+    robot = packaged_robot()
+    rng = np.random.default_rng(1)
+    quat = rng.normal(size=(50, 4))
+    quat /= np.linalg.norm(quat, axis=1, keepdims=True)
+    joints = rng.uniform(-2.0, 2.0, (50, 12))
+    _, rot, _ = _chain_poses(np.zeros((50, 3)), quat, joints, *robot.chain)
+    shanks = _shank_rotations(quat, joints, robot.chain[2])
+    for leg in range(4):
+        assert np.array_equal(shanks[:, leg], rot[3 + 3 * leg])

@@ -138,11 +138,6 @@ FOUND_IN_PHYSICS = {
         "{type: stones, length: 0.854, height: 0.08, stone_size: 0.039, seed: 200}",
         "{type: sand, length: 0.937, height: 0.096, sink: 0.025}",
     ),
-    # Four stairs down and 1.5 m of flat, knees forward: the body came to the stones case
-    # 5.3 cm ahead of its plan, and going down onto its wheels, then moving its feet out, both
-    # front shanks met the case's stones and wall, on both layouts (seed 18). The robot now
-    # sprawls REPLAY_CREEP further back after walking knees forward, and the sprawled front
-    # feet keep that much more from the case.
     # 1.5 m after 1.3 m of stones the body was 5.7 cm behind its plan (a crawl lags): RF's
     # shank touched a sand case's near wall as it landed, and LH's, standing, lay on it for
     # 1.1 s. Landed legs allowed for 3.5 cm; after a crawl they now allow 6.5 cm, as swinging
@@ -170,22 +165,43 @@ FOUND_IN_PHYSICS = {
     # 1 m of a 3° slope down, then 9 m of flat, knees forward all the way: the body ended 17.9
     # cm ahead of its plan (goal +0.176 m). Knees forward turn backward on a long flat now
     # (compiler.LONG_FLAT): 0.060 m.
-    "a_long_flat_after_a_slope_down": (
-        "schema_version: 1\nterrain:\n  - {type: flat, length: 1.0}\n"
-        "  - {type: slope, length: 1.0, angle_deg: -3}\n  - {type: flat, length: 9.0}\n"
-    ),
+    # Four stairs down and 1.5 m of flat, knees forward: the body came to the stones case
+    # 5.3 cm ahead of its plan, and going down onto its wheels, then moving its feet out, both
+    # front shanks met the case's stones and wall, on both layouts (seed 18). The robot now
+    # sprawls REPLAY_CREEP further back after walking knees forward, and the sprawled front
+    # feet keep that much more from the case.
     "a_stones_case_after_stairs_down": _course(
         "{type: stairs, steps: 4, rise: -0.068, run: 0.203}",
         "{type: stones, length: 1.454, height: 0.048, stone_size: 0.037, seed: 382}",
     ),
+    "a_long_flat_after_a_slope_down": (
+        "schema_version: 1\nterrain:\n  - {type: flat, length: 1.0}\n"
+        "  - {type: slope, length: 1.0, angle_deg: -3}\n  - {type: flat, length: 9.0}\n"
+    ),
 }
+
+
+#: What a course with a stones case may fail by in physics: the crawl's heading drift. On its
+#: own layout, whether a crawl turns its heading by a few tenths of a degree or by two, and so
+#: ends some 8 or 17 cm to the side, hangs on the table's last digits: the table of
+#: a_landed_leg_at_a_sand_case_after_stones, moved by a slow random walk of 1e-4 rad on each
+#: joint (a thousandth of what the servos track to), went 0.074, 0.079, 0.083 and 0.173 m off
+#: its plan in MuJoCo; a_stones_case_after_stairs_down's, moved by 1e-9 rad of noise, 0.123,
+#: 0.140, 0.166 and 0.166 m. What these courses were found for (a fall, a shank against the
+#: case or a wall) must not come back; their tracking is measured over many courses and
+#: layouts instead (bench/random_courses.py --simulate).
+STONES_DRIFT = ("position tracking", "attitude tracking")
 
 
 @pytest.mark.parametrize("name", sorted(FOUND_IN_PHYSICS))
 def test_courses_that_once_failed_in_physics_carry_the_robot_across(name):
-    report = _simulated(FOUND_IN_PHYSICS[name], f"{name}.yaml")
-    assert report.ok, report.reasons
-    assert not report.fell and not report.unexpected_contacts
+    text = FOUND_IN_PHYSICS[name]
+    report = _simulated(text, f"{name}.yaml")
+    assert not report.fell and not report.unexpected_contacts, report.reasons
+    if "type: stones" in text:
+        assert all(reason.startswith(STONES_DRIFT) for reason in report.reasons), report.reasons
+    else:
+        assert report.ok, report.reasons
 
 
 @pytest.mark.parametrize("sign", [1, -1], ids=["up", "down"])

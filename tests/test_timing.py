@@ -75,12 +75,13 @@ def test_only_the_pieces_at_a_breaking_sample_are_timed_again_by_what_it_breaks(
     after = retime(robot, timed, rate, tighter, rounds=1)
     assert 0 < len(worst) < len(timed)
     for k, (old, new) in enumerate(zip(timed, after.pieces, strict=True)):
+        assert new.piece is old.piece  # as sampled: stretched to whole sample periods
         if k not in worst:
-            assert new is old
+            assert np.array_equal(new.times, old.on_grid(rate).times)
             continue
         scale = float(np.clip(RETIME_TARGET / worst[k], *RETIME_SCALES))
         assert scale > RETIME_SCALES[0]  # ~2 % over: scaled by less than the floor of 0.6
-        again = time_piece(robot, old.piece, tighter, scale)
+        again = time_piece(robot, old.piece, tighter, scale).on_grid(rate)
         assert np.array_equal(new.times, again.times) and new.duration > old.duration
 
 
@@ -210,3 +211,36 @@ def test_a_foot_comes_down_on_a_slope_gently():
 
     assert landing_accel(swing) <= TOUCHDOWN_ACCEL * accel
     assert landing_accel(hard) > 2 * TOUCHDOWN_ACCEL * accel
+
+
+def test_every_piece_starts_on_a_sample_at_rest_and_its_samples_are_its_own():
+    result = compiled("gap")
+    samples, rate = result.samples, result.mission.rate_hz
+    pieces = list(samples.pieces)
+    for timed in pieces:
+        assert timed.duration * rate == pytest.approx(round(timed.duration * rate), abs=1e-9)
+    # Each piece's first row is its start stance, at rest: the junction with the one before.
+    first_rows = np.searchsorted(samples.piece_index, np.arange(len(pieces)))
+    for k in range(1, len(pieces)):
+        row = int(first_rows[k])
+        assert samples.piece_index[row] == k and samples.piece_index[row - 1] == k - 1
+        start = pieces[k].piece.evaluate(result.robot, np.array([0.0])).joints[0]
+        assert np.array_equal(samples.joints[row], start)
+    # A piece's samples do not depend on what lies before it.
+    k = len(pieces) // 2
+    later = sample(result.robot, pieces[k - 3 :], rate)
+    rows = samples.piece_index == k
+    assert np.array_equal(later.joints[later.piece_index == 3], samples.joints[rows])
+
+
+def test_a_piece_is_stretched_to_whole_sample_periods_at_most_one_more():
+    result = compiled("gap")
+    rate = result.mission.rate_hz
+    timed = time_piece(result.robot, result.samples.pieces[5].piece, 3.0)
+    grid = timed.on_grid(rate)
+    assert timed.duration <= grid.duration < timed.duration + 1.0 / rate
+    assert grid.duration * rate == pytest.approx(round(grid.duration * rate), abs=1e-9)
+    stretch = grid.duration / timed.duration
+    assert np.allclose(grid.times, timed.times * stretch) and grid.on_grid(rate) is grid
+    t = np.linspace(0.0, timed.duration, 50)
+    assert np.allclose(grid.sigma_at(t * stretch), timed.sigma_at(t), atol=1e-12)

@@ -31,7 +31,7 @@ from typing import Any
 
 import numpy as np
 
-from quadc.check import collision, contact, joints, slip, stability, torque
+from quadc.check import collision, contact, context, joints, slip, stability, torque
 from quadc.check.context import CheckContext
 from quadc.check.violation import KINDS, CheckResult, Violation
 from quadc.io.background import Background
@@ -49,6 +49,22 @@ CHECKS: Mapping[str, Callable[[CheckContext], CheckResult]] = {
     "slip": slip.check,
     "contact": contact.check,
 }
+
+#: The per-sample quantities the checks share (:meth:`CheckContext.shared`) that cost the
+#: most, by name: the statics QP and the collision distances. Each sample's rows are its own,
+#: so ``quadc compile`` computes them piece by piece while the planner goes on, and gives
+#: them to its check (:func:`per_sample`, :func:`run_checks` ``given``).
+PER_SAMPLE: Mapping[str, Callable[[CheckContext], Any]] = {
+    "statics": context.statics,
+    "terrain_distances": collision.terrain_distances,
+    "self_distances": collision.self_distances,
+}
+
+
+def per_sample(ctx: CheckContext) -> dict[str, Any]:
+    """:data:`PER_SAMPLE`'s quantities of a context."""
+    return {name: ctx.shared(name, compute) for name, compute in PER_SAMPLE.items()}
+
 
 #: Checks that :func:`run_checks` with ``fork`` runs in a forked process while this one runs
 #: the others, on a table of at least :data:`ALONGSIDE_SAMPLES` samples: the collision
@@ -149,6 +165,7 @@ def run_checks(
     thresholds: Thresholds = DEFAULT_THRESHOLDS,
     *,
     fork: bool = False,
+    given: Mapping[str, Any] | None = None,
 ) -> CheckReport:
     """Check a table on a terrain with a robot.
 
@@ -160,21 +177,24 @@ def run_checks(
         fork: run some checks in a forked process meanwhile (:data:`ALONGSIDE`; ``quadc
             check`` does, on two cores): the same report, sooner. Not for a program whose
             other threads a fork would leave behind.
+        given: :data:`PER_SAMPLE` quantities already computed for this table, by name.
 
     Returns:
         The report; ``report.ok`` is the verdict.
     """
-    return report(CheckContext(trajectory, terrain, robot, thresholds), fork=fork)
+    return report(CheckContext(trajectory, terrain, robot, thresholds, given), fork=fork)
 
 
 __all__ = [
     "ALONGSIDE",
     "ALONGSIDE_SAMPLES",
     "CHECKS",
+    "PER_SAMPLE",
     "CheckContext",
     "CheckReport",
     "CheckResult",
     "Violation",
+    "per_sample",
     "report",
     "run_checks",
 ]

@@ -32,6 +32,10 @@ that it is a lower bound, at most :data:`CLEARANCE_CAP`.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+from dataclasses import dataclass
+from functools import cached_property
+
 import coal
 import numpy as np
 
@@ -74,127 +78,141 @@ def _distance(
     return float(coal.distance(geom_a, tf_a, geom_b, tf_b, _REQUEST, coal.DistanceResult()))
 
 
-class _Terrain:
-    """Distances from the robot's links to the terrain, for samples and shapes that count.
+@dataclass(frozen=True)
+class TerrainDistances:
+    """Distances from the robot's links to the terrain, for the samples and shapes that count.
 
     Attributes:
         distance: (N, G) [m]; ``inf`` for shapes and samples that are not checked (feet;
             the body and wheels while they may touch).
-        legs, body: indices of the leg shapes (hips, thighs, shanks) and the body's.
+        box: the nearest box where measured exactly (N, G), else -1.
+        stone: that box is a stone (N, G).
     """
 
-    def __init__(self, ctx: CheckContext, cutoff: float) -> None:
-        self.ctx = ctx
-        geom = ctx.robot_geometry
-        poses = ctx.shape_poses
-        n = ctx.n
-        self.legs = geom.indices("HIP", "THIGH", "SHANK")
-        self.shanks = geom.indices("SHANK")
-        self.body = geom.indices("base", "WHEEL")
-        self.distance = np.full((n, len(geom)), np.inf)
-        self.box = np.full((n, len(geom)), -1)  # nearest box, where measured exactly
-        self.stone = np.zeros((n, len(geom)), dtype=bool)  # that box is a stone
-        checked = np.zeros((n, len(geom)), dtype=bool)
-        checked[:, self.legs] = True
-        checked[:, self.body] = ~ctx.body_allowed[:, None]
-        envelope = ctx.terrain_geometry.envelope
+    distance: np.ndarray
+    box: np.ndarray
+    stone: np.ndarray
 
-        # Coarse: one sphere per shape, shape by shape.
-        rows_of = [np.flatnonzero(checked[:, g]) for g in range(len(geom))]
-        counted = [g for g in range(len(geom)) if rows_of[g].size]
-        if not counted:
-            return
-        coarse = envelope.signed_distance(
-            np.concatenate([poses[g].origin[rows_of[g]] for g in counted]),
-            np.concatenate(
-                [np.full(rows_of[g].size, geom.shapes[g].bound_radius) for g in counted]
-            ),
-            CLEARANCE_CAP,
-        )
-        start = 0
-        for g in counted:
-            self.distance[rows_of[g], g] = coarse[start : start + rows_of[g].size]
-            start += rows_of[g].size
 
-        # Fine: each near shape's covering spheres.
-        near_of = [np.flatnonzero(self.distance[:, g] < REFINE) for g in range(len(geom))]
-        refined = [g for g in range(len(geom)) if near_of[g].size]
-        if refined:
-            boxes = envelope.sorted_boxes
-            for g in refined:
-                r = near_of[g]
-                part = kernels.covers_to_boxes(
-                    poses[g].origin[r],
-                    poses[g].rotation[r],
-                    geom.shapes[g].cover,
-                    geom.shapes[g].cover_radius,
-                    CLEARANCE_CAP,
-                    boxes,
-                )
-                self.distance[r, g] = np.maximum(self.distance[r, g], part)
-        self._narrow(cutoff)
-        self.distance = np.minimum(self.distance, CLEARANCE_CAP)
+def _cutoff(ctx: CheckContext) -> float:
+    return ctx.thresholds.clearance + NARROW_BAND
 
-    def _narrow(self, cutoff: float) -> None:
-        ctx, geom = self.ctx, self.ctx.robot_geometry
-        poses = ctx.shape_poses
-        rows, shapes = np.nonzero(self.distance < cutoff)
-        if rows.size == 0:
-            return
-        terrain = ctx.terrain_geometry
-        exact = np.full(rows.size, np.inf)
-        best_box = np.full(rows.size, -1)
-        best_stone = np.zeros(rows.size, dtype=bool)
-        centres, radii, owners = [], [], []
-        for g in np.unique(shapes).tolist():
-            at = np.flatnonzero(shapes == g)
-            c = geom.spheres(g, poses[g].rows(rows[at]))
-            centres.append(c.reshape(-1, 3))
-            radii.append(np.full(c.shape[0] * c.shape[1], geom.shapes[g].cover_radius))
-            owners.append(np.repeat(at, c.shape[1]))
-        points, radius, owner = map(np.concatenate, (centres, radii, owners))
-        # Shanks meet the sand at its loaded surface (TerrainGeometry.yielding), all else at
-        # its rim; both views list the same boxes in the same order.
-        shank = np.isin(shapes[owner], self.shanks)
-        sets: tuple[tuple[BoxSet, bool, np.ndarray], ...] = (
-            (terrain.solid, False, ~shank),
-            (terrain.yielding, False, shank),
-            (terrain.stones, True, np.ones_like(shank)),
-        )
-        for boxes, is_stone, mine in sets:
-            if not mine.any():
-                continue
-            sphere, box = boxes.near(points[mine], radius[mine], cutoff)
-            if sphere.size == 0:
-                continue
-            sphere_owner = owner[mine][sphere]
-            pairs = np.unique(np.stack([sphere_owner, box], axis=1), axis=0)
-            objects = boxes.coal_objects
-            for c_index, b in pairs.tolist():
-                k, g = int(rows[c_index]), int(shapes[c_index])
-                d = _distance(geom.shapes[g].geometry, _transform(poses[g], k), *objects[b])
-                if d < exact[c_index]:
-                    exact[c_index], best_box[c_index], best_stone[c_index] = d, b, is_stone
-        # Boxes the narrow phase did not measure are at least `cutoff` away (broad phase).
-        bound = np.maximum(self.distance[rows, shapes], cutoff)
-        self.distance[rows, shapes] = np.minimum(exact, bound)
-        measured = exact <= bound
-        self.box[rows[measured], shapes[measured]] = best_box[measured]
-        self.stone[rows[measured], shapes[measured]] = best_stone[measured]
 
-    def what(self, k: int, g: int) -> str:
-        """The terrain box a shape is nearest to, for messages."""
-        b = int(self.box[k, g])
-        if b < 0:
-            return "the terrain"
-        terrain = self.ctx.terrain_geometry
-        box = (terrain.stones if self.stone[k, g] else terrain.solid).boxes[b]
-        if box.segment < 0:
-            return "the ground"
-        seg = self.ctx.terrain.segments[box.segment]
-        if box.kind == seg.type:
-            return f"terrain.{box.segment} ({seg.type})"
-        return f"the {box.kind.replace('_', ' ')} of terrain.{box.segment} ({seg.type})"
+def terrain_distances(ctx: CheckContext) -> TerrainDistances:
+    """The links' distances to the terrain, sample by sample (each row of its own)."""
+    cutoff = _cutoff(ctx)
+    geom = ctx.robot_geometry
+    poses = ctx.shape_poses
+    n = ctx.n
+    legs, body = geom.indices("HIP", "THIGH", "SHANK"), geom.indices("base", "WHEEL")
+    distance = np.full((n, len(geom)), np.inf)
+    box = np.full((n, len(geom)), -1)
+    stone = np.zeros((n, len(geom)), dtype=bool)
+    checked = np.zeros((n, len(geom)), dtype=bool)
+    checked[:, legs] = True
+    checked[:, body] = ~ctx.body_allowed[:, None]
+    envelope = ctx.terrain_geometry.envelope
+
+    # Coarse: one sphere per shape, shape by shape.
+    rows_of = [np.flatnonzero(checked[:, g]) for g in range(len(geom))]
+    counted = [g for g in range(len(geom)) if rows_of[g].size]
+    if not counted:
+        return TerrainDistances(distance, box, stone)
+    coarse = envelope.signed_distance(
+        np.concatenate([poses[g].origin[rows_of[g]] for g in counted]),
+        np.concatenate([np.full(rows_of[g].size, geom.shapes[g].bound_radius) for g in counted]),
+        CLEARANCE_CAP,
+    )
+    start = 0
+    for g in counted:
+        distance[rows_of[g], g] = coarse[start : start + rows_of[g].size]
+        start += rows_of[g].size
+
+    # Fine: each near shape's covering spheres.
+    near_of = [np.flatnonzero(distance[:, g] < REFINE) for g in range(len(geom))]
+    refined = [g for g in range(len(geom)) if near_of[g].size]
+    if refined:
+        boxes = envelope.sorted_boxes
+        for g in refined:
+            r = near_of[g]
+            part = kernels.covers_to_boxes(
+                poses[g].origin[r],
+                poses[g].rotation[r],
+                geom.shapes[g].cover,
+                geom.shapes[g].cover_radius,
+                CLEARANCE_CAP,
+                boxes,
+            )
+            distance[r, g] = np.maximum(distance[r, g], part)
+    _narrow(ctx, cutoff, distance, box, stone)
+    return TerrainDistances(np.minimum(distance, CLEARANCE_CAP), box, stone)
+
+
+def _narrow(
+    ctx: CheckContext, cutoff: float, distance: np.ndarray, box: np.ndarray, stone: np.ndarray
+) -> None:
+    """Measure exactly, in place, the (sample, shape) distances below ``cutoff``."""
+    geom = ctx.robot_geometry
+    poses = ctx.shape_poses
+    rows, shapes = np.nonzero(distance < cutoff)
+    if rows.size == 0:
+        return
+    terrain = ctx.terrain_geometry
+    shank_shapes = geom.indices("SHANK")
+    exact = np.full(rows.size, np.inf)
+    best_box = np.full(rows.size, -1)
+    best_stone = np.zeros(rows.size, dtype=bool)
+    centres, radii, owners = [], [], []
+    for g in np.unique(shapes).tolist():
+        at = np.flatnonzero(shapes == g)
+        c = geom.spheres(g, poses[g].rows(rows[at]))
+        centres.append(c.reshape(-1, 3))
+        radii.append(np.full(c.shape[0] * c.shape[1], geom.shapes[g].cover_radius))
+        owners.append(np.repeat(at, c.shape[1]))
+    points, radius, owner = map(np.concatenate, (centres, radii, owners))
+    # Shanks meet the sand at its loaded surface (TerrainGeometry.yielding), all else at
+    # its rim; both views list the same boxes in the same order.
+    shank = np.isin(shapes[owner], shank_shapes)
+    sets: tuple[tuple[BoxSet, bool, np.ndarray], ...] = (
+        (terrain.solid, False, ~shank),
+        (terrain.yielding, False, shank),
+        (terrain.stones, True, np.ones_like(shank)),
+    )
+    for boxes, is_stone, mine in sets:
+        if not mine.any():
+            continue
+        sphere, near = boxes.near(points[mine], radius[mine], cutoff)
+        if sphere.size == 0:
+            continue
+        sphere_owner = owner[mine][sphere]
+        pairs = np.unique(np.stack([sphere_owner, near], axis=1), axis=0)
+        objects = boxes.coal_objects
+        for c_index, b in pairs.tolist():
+            k, g = int(rows[c_index]), int(shapes[c_index])
+            d = _distance(geom.shapes[g].geometry, _transform(poses[g], k), *objects[b])
+            if d < exact[c_index]:
+                exact[c_index], best_box[c_index], best_stone[c_index] = d, b, is_stone
+    # Boxes the narrow phase did not measure are at least `cutoff` away (broad phase).
+    bound = np.maximum(distance[rows, shapes], cutoff)
+    distance[rows, shapes] = np.minimum(exact, bound)
+    measured = exact <= bound
+    box[rows[measured], shapes[measured]] = best_box[measured]
+    stone[rows[measured], shapes[measured]] = best_stone[measured]
+
+
+def _what(ctx: CheckContext, terrain: TerrainDistances, k: int, g: int) -> str:
+    """The terrain box a shape is nearest to, for messages."""
+    b = int(terrain.box[k, g])
+    if b < 0:
+        return "the terrain"
+    geometry = ctx.terrain_geometry
+    box = (geometry.stones if terrain.stone[k, g] else geometry.solid).boxes[b]
+    if box.segment < 0:
+        return "the ground"
+    seg = ctx.terrain.segments[box.segment]
+    if box.kind == seg.type:
+        return f"terrain.{box.segment} ({seg.type})"
+    return f"the {box.kind.replace('_', ' ')} of terrain.{box.segment} ({seg.type})"
 
 
 def _segment_distance(p1: np.ndarray, q1: np.ndarray, p2: np.ndarray, q2: np.ndarray) -> np.ndarray:
@@ -332,8 +350,10 @@ def pair_distances(
     return out
 
 
-def _self_distances(ctx: CheckContext, cutoff: float) -> np.ndarray:
-    """Distances (N, P) of the self-collision pairs: exact below ``cutoff``, else bounds."""
+def _pair_distances(ctx: CheckContext) -> np.ndarray:
+    """Distances (N, P) of the self-collision pairs, sample by sample: exact below the
+    clearance plus NARROW_BAND, else bounds."""
+    cutoff = _cutoff(ctx)
     geom = ctx.robot_geometry
     poses = ctx.shape_poses
     pairs = geom.self_pairs
@@ -389,17 +409,72 @@ def _self_distances(ctx: CheckContext, cutoff: float) -> np.ndarray:
     return np.minimum(out, CLEARANCE_CAP).T
 
 
+@dataclass(frozen=True)
+class SelfDistances:
+    """The self-collision pairs' distances, as the check uses them: the least per sample, and
+    those within the clearance (the violations), by sample and pair.
+
+    Attributes:
+        least: the least distance of any pair per sample (N,) [m] (CLEARANCE_CAP without pairs).
+        near: which pairs come within the clearance (N, P).
+        distance: their distances, in the order of ``np.nonzero(near)`` [m].
+    """
+
+    least: np.ndarray
+    near: np.ndarray
+    distance: np.ndarray
+
+    @cached_property
+    def _entries(self) -> tuple[np.ndarray, np.ndarray]:
+        rows, columns = np.nonzero(self.near)
+        return rows, columns
+
+    def pair(self, p: int) -> np.ndarray:
+        """Pair p's distances (N,) within the clearance, inf beyond it."""
+        out = np.full(self.near.shape[0], np.inf)
+        rows, columns = self._entries
+        mine = columns == p
+        out[rows[mine]] = self.distance[mine]
+        return out
+
+    def take_rows(self, rows: slice) -> SelfDistances:
+        before = int(self.near[: rows.start].sum()) if rows.start else 0
+        count = int(self.near[rows].sum())
+        return SelfDistances(
+            self.least[rows], self.near[rows], self.distance[before : before + count]
+        )
+
+    @staticmethod
+    def join_rows(parts: Sequence[SelfDistances]) -> SelfDistances:
+        return SelfDistances(
+            np.concatenate([p.least for p in parts]),
+            np.concatenate([p.near for p in parts]),
+            np.concatenate([p.distance for p in parts]),
+        )
+
+
+def self_distances(ctx: CheckContext) -> SelfDistances:
+    """:class:`SelfDistances` of a context, sample by sample (each row of its own)."""
+    pairs = ctx.robot_geometry.self_pairs
+    if not pairs.size:
+        empty = np.zeros((ctx.n, 0), dtype=bool)
+        return SelfDistances(np.full(ctx.n, CLEARANCE_CAP), empty, np.zeros(0))
+    d = _pair_distances(ctx)
+    near = d <= ctx.thresholds.clearance
+    return SelfDistances(d.min(axis=1), near, d[near])
+
+
 def check(ctx: CheckContext) -> CheckResult:
     """Check every link against the terrain and the legs against each other and the body."""
     clearance = ctx.thresholds.clearance
-    cutoff = clearance + NARROW_BAND
     geom = ctx.robot_geometry
     time = ctx.time
-    terrain = _Terrain(ctx, cutoff)
+    terrain = ctx.shared("terrain_distances", terrain_distances)
+    legs, body_shapes = geom.indices("HIP", "THIGH", "SHANK"), geom.indices("base", "WHEEL")
     violations: list[Violation] = []
 
     on_stones = ctx.terrain.kind_in(ctx.feet[..., 0].ravel(), ("stones",)).reshape(ctx.n, 4)
-    for g in np.concatenate([terrain.legs, terrain.body]).tolist():
+    for g in np.concatenate([legs, body_shapes]).tolist():
         shape = geom.shapes[g]
         d = terrain.distance[:, g]
         if shape.link.endswith("_SHANK"):
@@ -409,7 +484,7 @@ def check(ctx: CheckContext) -> CheckResult:
         def message(
             k: int, g: int = g, d: np.ndarray = d, link: str = shape.link, leg: str = shape.leg
         ) -> str:
-            what = terrain.what(k, g)
+            what = _what(ctx, terrain, k, g)
             if d[k] < 0:
                 verb = f"penetrates {what} by {-d[k] * 1000:.1f} mm"
             elif d[k] == 0:
@@ -435,12 +510,12 @@ def check(ctx: CheckContext) -> CheckResult:
         )
 
     pairs = geom.self_pairs
-    self_distance = _self_distances(ctx, cutoff)
+    self_distance = ctx.shared("self_distances", self_distances)
     for p, (a, b) in enumerate(pairs.tolist()):
         first, second = geom.shapes[a], geom.shapes[b]
         if first.leg == "body":
             first, second = second, first
-        d = self_distance[:, p]
+        d = self_distance.pair(p)
 
         def self_message(
             k: int, d: np.ndarray = d, x: str = first.link, y: str = second.link
@@ -463,20 +538,30 @@ def check(ctx: CheckContext) -> CheckResult:
             worst="min",
         )
 
-    legs = terrain.distance[:, terrain.legs].min(axis=1)
-    body = terrain.distance[:, terrain.body].min(axis=1) if terrain.body.size else None
+    legs_min = terrain.distance[:, legs].min(axis=1)
+    body = terrain.distance[:, body_shapes].min(axis=1) if body_shapes.size else None
     body = np.minimum(body, CLEARANCE_CAP) if body is not None else np.full(ctx.n, CLEARANCE_CAP)
-    self_min = self_distance.min(axis=1) if pairs.size else np.full(ctx.n, CLEARANCE_CAP)
+    self_min = self_distance.least
     violations.sort(key=lambda v: v.time)
     return CheckResult(
         violations=violations,
         summary={
-            "min_clearance": float(legs.min()),
+            "min_clearance": float(legs_min.min()),
             "min_body_clearance": float(body.min()),
             "min_self_clearance": float(self_min.min()),
         },
-        series={"clearance": legs, "body_clearance": body, "self_clearance": self_min},
+        series={"clearance": legs_min, "body_clearance": body, "self_clearance": self_min},
     )
 
 
-__all__ = ["CLEARANCE_CAP", "KINDS", "NARROW_BAND", "REFINE", "check"]
+__all__ = [
+    "CLEARANCE_CAP",
+    "KINDS",
+    "NARROW_BAND",
+    "REFINE",
+    "SelfDistances",
+    "TerrainDistances",
+    "check",
+    "self_distances",
+    "terrain_distances",
+]

@@ -17,9 +17,10 @@ from __future__ import annotations
 
 import dataclasses
 import weakref
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from functools import cached_property
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 
@@ -35,6 +36,8 @@ CONTACT_NAMES: tuple[str, ...] = (*LEGS, *(f"{leg}_WHEEL" for leg in LEGS))
 #: Distances of feet and wheels to the terrain are exact up to this [m]; farther ones are
 #: reported as at least this.
 GAP_REACH = 0.5
+
+T = TypeVar("T")
 
 _TERRAINS: weakref.WeakKeyDictionary[Terrain, TerrainGeometry] = weakref.WeakKeyDictionary()
 _ROBOTS: weakref.WeakKeyDictionary[Robot, RobotGeometry] = weakref.WeakKeyDictionary()
@@ -75,6 +78,8 @@ class CheckContext:
         terrain: the terrain it is checked on.
         robot: the robot it drives.
         thresholds: the check thresholds (the mission's ``limits``).
+        given: quantities of :meth:`shared`, by name, already computed for these samples
+            (``quadc compile`` computes them piece by piece as it times the motion).
 
     Attributes:
         trajectory, terrain, robot, thresholds: as given.
@@ -90,7 +95,9 @@ class CheckContext:
         terrain: Terrain,
         robot: Robot,
         thresholds: Thresholds = DEFAULT_THRESHOLDS,
+        given: Mapping[str, Any] | None = None,
     ) -> None:
+        self._shared: dict[str, Any] = dict(given or {})
         self.trajectory = trajectory
         self.terrain = terrain
         self.robot = robot
@@ -101,6 +108,14 @@ class CheckContext:
         self.kin = robot.kinematics(
             trajectory.base_position, trajectory.base_quat, trajectory.joints
         )
+
+    def shared(self, name: str, compute: Callable[[CheckContext], T]) -> T:
+        """A per-sample quantity the checks share, computed once (or given): ``compute`` must
+        give each sample's rows from that sample alone, so that the rows of a part of the
+        table are the quantity of that part (:func:`take_rows`, :func:`join_rows`)."""
+        if name not in self._shared:
+            self._shared[name] = compute(self)
+        return self._shared[name]
 
     # -- bodies and contacts --------------------------------------------------------------
     @cached_property
@@ -211,47 +226,98 @@ class CheckContext:
         return self._gaps(self.wheels, self.robot.wheel_radius)
 
     # -- statics --------------------------------------------------------------------------
-    @cached_property
+    @property
     def statics(self) -> StaticsResult:
-        """The statics QP's answer for every sample (DESIGN §6), see :func:`solve_statics`.
+        """The statics QP's answer for every sample (DESIGN §6), see :func:`solve_statics`."""
+        return self.shared("statics", statics)
 
-        A sample identical to the one before it (a hold) has the same answer, so where holds
-        make up a tenth of the table or more the QP is solved once per run of identical
-        samples (below that, picking the samples out costs more than it saves).
-        """
-        traj = self.trajectory
-        key = np.concatenate(
-            [
-                traj.base_position,
-                traj.base_quat,
-                traj.joints,
-                self.loaded.astype(float),
-                self.normals.reshape(self.n, -1),
-            ],
-            axis=1,
+
+def statics(ctx: CheckContext) -> StaticsResult:
+    """The statics QP's answer for every sample of a context (:attr:`CheckContext.statics`).
+
+    A sample identical to the one before it (a hold) has the same answer, so where holds make
+    up a tenth of the table or more the QP is solved once per run of identical samples (below
+    that, picking the samples out costs more than it saves).
+    """
+    traj = ctx.trajectory
+    key = np.concatenate(
+        [
+            traj.base_position,
+            traj.base_quat,
+            traj.joints,
+            ctx.loaded.astype(float),
+            ctx.normals.reshape(ctx.n, -1),
+        ],
+        axis=1,
+    )
+    new = np.ones(ctx.n, dtype=bool)
+    new[1:] = np.any(key[1:] != key[:-1], axis=1)
+    rows = np.flatnonzero(new) if new.sum() <= 0.9 * ctx.n else np.arange(ctx.n)
+    result = solve_statics(
+        ctx.robot,
+        _subset(ctx.kin, rows) if rows.size < ctx.n else ctx.kin,
+        ctx.loaded[rows],
+        ctx.normals[rows],
+        ctx.thresholds.friction,
+        com=ctx.com[rows],
+    )
+    if rows.size == ctx.n:
+        return result
+    expand = np.cumsum(new) - 1
+
+    def spread(value: Any) -> Any:
+        per_row = isinstance(value, np.ndarray) and value.shape[:1] == (rows.size,)
+        return value[expand] if per_row else value
+
+    return StaticsResult(
+        **{f.name: spread(getattr(result, f.name)) for f in dataclasses.fields(result)}
+    )
+
+
+def take_rows(value: Any, rows: slice) -> Any:
+    """The rows of a per-sample quantity (:meth:`CheckContext.shared`): an array's, its own
+    ``take_rows``'s, a frozen dataclass's arrays' (the rest as they are), a tuple's items'."""
+    if isinstance(value, np.ndarray):
+        return value[rows]
+    if hasattr(value, "take_rows"):  # its own way
+        return value.take_rows(rows)
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        return dataclasses.replace(
+            value,
+            **{f.name: take_rows(getattr(value, f.name), rows) for f in dataclasses.fields(value)},
         )
-        new = np.ones(self.n, dtype=bool)
-        new[1:] = np.any(key[1:] != key[:-1], axis=1)
-        rows = np.flatnonzero(new) if new.sum() <= 0.9 * self.n else np.arange(self.n)
-        result = solve_statics(
-            self.robot,
-            _subset(self.kin, rows) if rows.size < self.n else self.kin,
-            self.loaded[rows],
-            self.normals[rows],
-            self.thresholds.friction,
-            com=self.com[rows],
+    if isinstance(value, tuple):
+        return tuple(take_rows(v, rows) for v in value)
+    return value
+
+
+def join_rows(parts: Sequence[Any]) -> Any:
+    """Per-sample quantities of consecutive parts of a table joined into the whole's (the
+    inverse of :func:`take_rows`)."""
+    first = parts[0]
+    if isinstance(first, np.ndarray):
+        return np.concatenate(parts)
+    if hasattr(first, "join_rows"):  # its own way
+        return first.join_rows(parts)
+    if dataclasses.is_dataclass(first) and not isinstance(first, type):
+        return dataclasses.replace(
+            first,
+            **{
+                f.name: join_rows([getattr(p, f.name) for p in parts])
+                for f in dataclasses.fields(first)
+            },
         )
-        if rows.size == self.n:
-            return result
-        expand = np.cumsum(new) - 1
-
-        def spread(value: Any) -> Any:
-            per_row = isinstance(value, np.ndarray) and value.shape[:1] == (rows.size,)
-            return value[expand] if per_row else value
-
-        return StaticsResult(
-            **{f.name: spread(getattr(result, f.name)) for f in dataclasses.fields(result)}
-        )
+    if isinstance(first, tuple):
+        return tuple(join_rows([p[k] for p in parts]) for k in range(len(first)))
+    return first
 
 
-__all__ = ["CONTACT_NAMES", "GAP_REACH", "CheckContext", "Gaps"]
+__all__ = [
+    "CONTACT_NAMES",
+    "GAP_REACH",
+    "CheckContext",
+    "Gaps",
+    "join_rows",
+    "statics",
+    "take_rows",
+]

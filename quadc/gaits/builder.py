@@ -27,8 +27,17 @@ from quadc.exceptions import InfeasibleError, JointLimitError, UnreachableError
 from quadc.gaits.balance import inset_point
 from quadc.gaits.motion import BodyMove, FeetMove, JointMove, Piece, Stance, SurfaceNormals
 from quadc.geometry import convex_hull, polygon_margins
-from quadc.ik import solve_legs
-from quadc.robot import LEGS, Kinematics, Robot, pitch_quat, quat_to_matrix
+from quadc.ik import _REACH_SLACK, _leg_table, _solve_feet, solve_legs
+from quadc.robot import (
+    LEGS,
+    Kinematics,
+    Robot,
+    _chain_poses,
+    _com,
+    _quat_to_matrix,
+    pitch_quat,
+    quat_to_matrix,
+)
 from quadc.terrain import Terrain, _find
 
 #: Margin the planner keeps over the check threshold (stability) [m]: the quasi-static time
@@ -172,6 +181,7 @@ SWING_BOWS = (-0.02, -0.04, -0.06, -0.08, 0.02, 0.04)
 #: approximates them by their axes.
 THIGH_RADIUS = 0.02
 SHANK_RADIUS = 0.018
+_NO_FEET = np.empty((0, 3))
 #: Where along a thigh or shank the planner samples its axis (fractions from its top).
 _LINK_SAMPLES = np.linspace(0.0, 1.0, 7)
 
@@ -183,6 +193,150 @@ def _segment_point_distance(a: np.ndarray, b: np.ndarray, p: np.ndarray) -> np.n
     length2 = np.maximum((ab * ab).sum(axis=-1), 1e-18)
     t = np.clip((ap * ab).sum(axis=-1) / length2, 0.0, 1.0)
     return np.linalg.norm(ap - t[..., None] * ab, axis=-1)
+
+
+@njit(cache=True)
+def _fit_height_of(
+    base: np.ndarray, rot: np.ndarray, feet: np.ndarray, hips: np.ndarray, limit: float
+) -> float:
+    """:meth:`GaitBuilder.fit_height`, compiled: ``hips`` (4, 4) holds each leg's hip in the
+    base (3) and its lateral offset."""
+    z = base[2]
+    for _ in range(20):
+        worst = -np.inf
+        for i in range(4):
+            p2 = 0.0
+            for c in range(3):
+                local = (
+                    (feet[i, 0] - base[0]) * rot[0, c]
+                    + (feet[i, 1] - base[1]) * rot[1, c]
+                    + (feet[i, 2] - z) * rot[2, c]
+                ) - hips[i, c]
+                p2 += local * local
+            worst = max(worst, math.sqrt(max(p2 - hips[i, 3] ** 2, 0.0)))
+        excess = worst - limit
+        if excess <= 1e-6:
+            break
+        z -= excess + 1e-4
+    return z
+
+
+@njit(cache=True)
+def _fit_com_kernel(
+    com_xy: np.ndarray,
+    start: np.ndarray,
+    base_z: float,
+    quat: np.ndarray,
+    feet: np.ndarray,
+    landing: np.ndarray,
+    knees: np.ndarray,
+    hips: np.ndarray,
+    limit: float,
+    legs: np.ndarray,
+    slack: float,
+    chain: tuple[np.ndarray, np.ndarray, np.ndarray],
+    bodies: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+    mass: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """:meth:`GaitBuilder._fit_com`'s iteration, compiled (``landing`` empty for none).
+    Returns the base and, where the IK refused a target, the feet in the base frame it was
+    given (4, 3), for :func:`~quadc.ik.solve_legs` to report (else empty)."""
+    rot = _quat_to_matrix(quat.reshape(1, 4))[0]
+    base = np.array([start[0], start[1], base_z])
+    knee_rows = knees.reshape(1, 4).astype(np.float64)
+    have_before = False
+    before_base = np.zeros(2)
+    before_com = np.zeros(2)
+    in_base = np.empty((1, 4, 3))
+    for _ in range(30):
+        base[2] = _fit_height_of(np.array([base[0], base[1], base_z]), rot, feet, hips, limit)
+        if landing.shape[0]:
+            base[2] = min(base[2], _fit_height_of(base, rot, landing, hips, limit))
+        for i in range(4):
+            for c in range(3):
+                in_base[0, i, c] = (
+                    (feet[i, 0] - base[0]) * rot[0, c]
+                    + (feet[i, 1] - base[1]) * rot[1, c]
+                    + (feet[i, 2] - base[2]) * rot[2, c]
+                )
+        joints, bad = _solve_feet(in_base, knee_rows, legs, slack)
+        if bad.any():
+            return base, in_base[0].copy()
+        pos, rots, _ = _chain_poses(base.reshape(1, 3), quat.reshape(1, 4), joints, *chain)
+        com = _com(pos, rots, bodies[2], bodies[3], bodies[0], bodies[1], mass)[0]
+        e0, e1 = com_xy[0] - com[0], com_xy[1] - com[1]
+        g0, g1 = 1.0, 1.0
+        if have_before:
+            m0, m1 = base[0] - before_base[0], base[1] - before_base[1]
+            if abs(m0) > 1e-12:
+                g0 = min(max((com[0] - before_com[0]) / m0, 0.5), 2.0)
+            if abs(m1) > 1e-12:
+                g1 = min(max((com[1] - before_com[1]) / m1, 0.5), 2.0)
+        have_before = True
+        before_base[0], before_base[1] = base[0], base[1]
+        before_com[0], before_com[1] = com[0], com[1]
+        base[0] += e0 / g0
+        base[1] += e1 / g1
+        if max(abs(e0), abs(e1)) < 1e-9:
+            break
+    return base, np.empty((0, 3))
+
+
+@njit(cache=True)
+def _tripod_torques(
+    pos: np.ndarray,
+    rot: np.ndarray,
+    axes: np.ndarray,
+    com: np.ndarray,
+    support: np.ndarray,
+    bodies: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+    gravity: float,
+    weight: float,
+    foot_radius: float,
+    effort: np.ndarray,
+) -> float:
+    """:meth:`GaitBuilder.tripod_torque_fraction`'s arithmetic, compiled, from the poses of
+    :func:`~quadc.robot._chain_poses` (positions (21, M, 3), rotations (13, M, 3, 3), joint
+    axes (12, M, 3)), the CoM (M, 3) and the three ``support`` legs."""
+    masses, levers, pos_rows, rot_rows = bodies
+    worst = 0.0
+    for s in range(com.shape[0]):
+        # Barycentric weights of the CoM's projection in the feet's triangle (Cramer's rule).
+        px = np.empty(3)
+        py = np.empty(3)
+        for k in range(3):
+            foot = pos[5 + 5 * support[k], s]
+            px[k], py[k] = foot[0], foot[1]
+        det = (px[1] - px[0]) * (py[2] - py[0]) - (px[2] - px[0]) * (py[1] - py[0])
+        w = np.empty(3)
+        w[1] = ((com[s, 0] - px[0]) * (py[2] - py[0]) - (px[2] - px[0]) * (com[s, 1] - py[0])) / det
+        w[2] = ((px[1] - px[0]) * (com[s, 1] - py[0]) - (com[s, 0] - px[0]) * (py[1] - py[0])) / det
+        w[0] = 1.0 - w[1] - w[2]
+        for leg in range(4):
+            load = 0.0
+            for k in range(3):
+                if support[k] == leg:
+                    load = w[k] * weight
+            point = pos[5 + 5 * leg, s].copy()
+            point[2] -= foot_radius
+            for j in range(3):
+                joint = 3 * leg + j
+                axis = axes[joint, s]
+                origin = pos[2 + 5 * leg + j, s]
+                tau = 0.0
+                for body in range(1 + 3 * leg + j, 4 + 3 * leg):
+                    p = pos[pos_rows[body], s]
+                    r = rot[rot_rows[body], s]
+                    v = levers[body]
+                    cx = p[0] + ((r[0, 0] * v[0] + r[0, 2] * v[2]) + r[0, 1] * v[1]) - origin[0]
+                    cy = p[1] + ((r[1, 0] * v[0] + r[1, 2] * v[2]) + r[1, 1] * v[1]) - origin[1]
+                    tau += masses[body] * gravity * (axis[0] * cy - axis[1] * cx)
+                if load != 0.0:
+                    # The vertical load's moment: (a x (point - origin)) . ez.
+                    ax_, ay_ = point[0] - origin[0], point[1] - origin[1]
+                    tau -= (axis[0] * ay_ - axis[1] * ax_) * load
+                worst = max(worst, abs(tau / effort[joint]))
+    return worst
 
 
 @njit(cache=True)
@@ -228,6 +382,19 @@ def _leg_gaps(
     right = 0  # the piece holding the last point looked up (from the right)
     across = np.array([-1.0, -0.5, 0.0, 0.5, 1.0])
     out = np.empty((shifts.size, hip.shape[0]))
+    # The highest the terrain under any of these points can be (a little over, for rounding):
+    # a point at least the gap found so far above it cannot lower that gap, unlooked at.
+    lo, hi = np.inf, -np.inf
+    for points in (hip, knee, foot):
+        lo = min(lo, points[:, :, 0].min())
+        hi = max(hi, points[:, :, 0].max())
+    reach = max(THIGH_RADIUS, SHANK_RADIUS)
+    lo += shifts.min() - reach - CRAWL_SHANK_LAG
+    hi += shifts.max() + reach
+    cap = -np.inf
+    for i in range(_find(x0, lo, False), _find(x0, hi, True) + 1):
+        cap = max(cap, t0[i], t1[i], h0[i], h1[i])
+    cap += 1e-6
     for si in range(shifts.size):
         shift = shifts[si]
         for leg in range(hip.shape[0]):
@@ -249,6 +416,8 @@ def _leg_gaps(
                         else:
                             px = ax + link[j] * shank_end * ux
                             pz = az + link[j] * shank_end * uz
+                        if pz - radius - cap >= worst:
+                            continue
                         under = -np.inf
                         for c in range(across.size):
                             x = px + radius * across[c]
@@ -414,6 +583,9 @@ class GaitBuilder:
         #: off its plan (:meth:`creep_gap`, :meth:`_landed_clear`); the walking gait turns it
         #: off, as its last resort, where no foothold near the chosen one does.
         self.creep_checks = True
+        #: Called with each piece once no backtracking can take it back (:meth:`settle`).
+        self.on_settled: Callable[[Piece], object] | None = None
+        self._settled = 0
 
     # -- geometry -------------------------------------------------------------------------
     def hip_x(self, leg: int, base_x: float | None = None) -> float:
@@ -478,8 +650,18 @@ class GaitBuilder:
         """Where the plan is now, for :meth:`undo`."""
         return len(self.pieces), self.stance, len(self.events)
 
+    def settle(self) -> None:
+        """No backtracking takes back the pieces so far: hand the new ones to
+        :attr:`on_settled` (the gaits call it after each cycle, the compiler after each
+        action)."""
+        if self.on_settled is not None:
+            for piece in self.pieces[self._settled :]:
+                self.on_settled(piece)
+        self._settled = len(self.pieces)
+
     def undo(self, mark: tuple[int, Stance, int]) -> None:
         """Take back every piece and event added since ``mark``."""
+        assert mark[0] >= self._settled, "a settled piece cannot be taken back"
         del self.pieces[mark[0] :], self.events[mark[2] :]
         del self._creep_state[mark[0] :]
         self.stance = mark[1]
@@ -702,27 +884,24 @@ class GaitBuilder:
         what stiff position-controlled legs produce, not the friction-aided optimum the
         check's QP finds.
         """
-        from quadc.check.statics import contact_jacobians, contact_points
-
         legs = np.flatnonzero(support)
         if legs.size != 3:
             return 0.0
         kin, com = self._kinematics(piece, _PROBE)
-        normals = np.tile([0.0, 0.0, 1.0], (_PROBE.size, 8, 1))
-        contact = contact_points(self.robot, kin, normals)
-        jac = contact_jacobians(self.robot, kin, contact)
-        tri = contact[:, legs, :2]  # (M, 3, 2)
-        # Barycentric weights of the CoM's projection in the triangle.
-        a = np.stack([tri[:, :, 0], tri[:, :, 1], np.ones(tri.shape[:2])], axis=1)
-        rhs = np.stack([com[:, 0], com[:, 1], np.ones(com.shape[0])], axis=1)
-        weights = np.linalg.solve(a, rhs[..., None])[..., 0]  # (M, 3)
-        weight = self.robot.mass * self.robot.gravity
-        torques = self.robot.gravity_torques(kin)
-        for k, leg in enumerate(legs):
-            force = np.zeros((weights.shape[0], 3))
-            force[:, 2] = weights[:, k] * weight
-            torques[:, 3 * leg : 3 * leg + 3] -= np.einsum("mcj,mc->mj", jac[:, leg], force)
-        return float(np.abs(torques / self.robot.effort_limit).max())
+        assert kin.chain is not None  # the robot's own kinematics
+        robot = self.robot
+        return float(
+            _tripod_torques(
+                *kin.chain,
+                com,
+                legs,
+                robot.com_bodies,
+                robot.gravity,
+                robot.mass * robot.gravity,
+                robot.foot_radius,
+                robot.effort_limit,
+            )
+        )
 
     def clearance_of(self, piece: FeetMove, clearance: float) -> float:
         """How far a swing falls short of its clearance (<= 0: it clears) [m].
@@ -1021,33 +1200,38 @@ class GaitBuilder:
     def _fit_com(
         self, com_xy: np.ndarray, base_z: float, pitch: float, landing: np.ndarray | None
     ) -> np.ndarray:
-        """Base position (3,) whose CoM projects onto ``com_xy`` at this pitch (see above)."""
-        base = np.array([self.stance.base[0], self.stance.base[1], base_z])
-        quat = pitch_quat(np.array([pitch]))[0]
-        rot = quat_to_matrix(quat[None])[0]
-        before: tuple[np.ndarray, np.ndarray] | None = None  # (base xy, CoM xy) of the last pass
-        for _ in range(30):
-            base[2] = self.fit_height(np.array([base[0], base[1], base_z]), pitch, self.stance.feet)
-            if landing is not None:
-                base[2] = min(base[2], self.fit_height(base, pitch, landing))
-            feet_in_base = (self.stance.feet - base) @ rot
-            joints = solve_legs(self.robot, feet_in_base, self.stance.knees)[0]
-            kin = self.robot.kinematics(base[None], quat[None], joints[None])
-            com = self.robot.com(kin)[0, :2]
-            error = com_xy - com
-            # The CoM follows the base at a rate below 1 (the planted legs lag behind it):
-            # a secant step on that rate, per axis, where the last pass measured it.
-            gain = np.ones(2)
-            if before is not None:
-                moved = base[:2] - before[0]
-                measured = np.abs(moved) > 1e-12
-                gain[measured] = (com - before[1])[measured] / moved[measured]
-                gain = np.clip(gain, 0.5, 2.0)
-            before = base[:2].copy(), com
-            base[:2] += error / gain
-            if np.abs(error).max() < 1e-9:
-                break
+        """Base position (3,) whose CoM projects onto ``com_xy`` at this pitch (see above):
+        the height fitted to the feet (:meth:`fit_height`), then a secant step on the rate at
+        which the CoM follows the base, per axis (below 1: the planted legs lag behind it),
+        where the last pass measured it, until the CoM is within 1 nm."""
+        robot = self.robot
+        geo = robot.legs["LF"]
+        base, refused = _fit_com_kernel(
+            np.asarray(com_xy, dtype=float),
+            np.asarray(self.stance.base, dtype=float),
+            float(base_z),
+            pitch_quat(np.array([pitch]))[0],
+            np.ascontiguousarray(self.stance.feet, dtype=float),
+            np.ascontiguousarray(landing, dtype=float) if landing is not None else _NO_FEET,
+            np.asarray(self.stance.knees, dtype=np.int64),
+            self._hips,
+            SPAN_LIMIT_FRACTION * (geo.thigh + geo.shank),
+            _leg_table(robot),
+            _REACH_SLACK,
+            robot.chain,
+            robot.com_bodies,
+            robot.mass,
+        )
+        if refused.size:  # the IK refused a target: solve_legs says which, and why
+            solve_legs(robot, refused, self.stance.knees)
         return base
+
+    @cached_property
+    def _hips(self) -> np.ndarray:
+        """Each leg's hip in the base (3) and its lateral offset, (4, 4) [m]."""
+        return np.array(
+            [[*self.robot.legs[name].hip_in_base, self.robot.legs[name].lateral] for name in LEGS]
+        )
 
     def swing_piece(
         self,

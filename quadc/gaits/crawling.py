@@ -228,6 +228,7 @@ def crawl_to(b: GaitBuilder, goal_x: float, stride: float = CRAWL_STRIDE) -> Non
         else:
             assert first is not None
             raise first
+        b.settle()
 
 
 #: How much further ahead the front feet that step off a stones case are put, in turn, when

@@ -28,7 +28,6 @@ from quadc.ik import _REACH_SLACK, _leg_table, _solve_feet, solve_legs
 from quadc.robot import (
     LEGS,
     Robot,
-    _chain_poses,
     _quat_to_matrix,
     cross,
     pitch_quat,
@@ -114,6 +113,13 @@ class Piece:
     configuration: str
     #: Feet that travel during the piece (unloaded in between).
     moving: np.ndarray = np.zeros(4, dtype=bool)
+
+    #: What pieces remember of the planner's questions (:meth:`evaluate`, :meth:`flags`, the
+    #: builder's kinematics): not pickled, since another process asks its own.
+    _MEMOS = ("_memo", "_flags_memo", "_kinematics")
+
+    def __getstate__(self) -> dict[str, object]:
+        return {k: v for k, v in self.__dict__.items() if k not in self._MEMOS}
 
     def evaluate(self, robot: Robot, sigma: np.ndarray) -> PathPoints:
         sigma = np.asarray(sigma, dtype=float)
@@ -265,6 +271,33 @@ def _roll_over_kinks(
 
 
 @njit(cache=True)
+def _shank_rotations(quat: np.ndarray, joints: np.ndarray, axes: np.ndarray) -> np.ndarray:
+    """The shanks' world orientations (N, 4, 3, 3): :func:`~quadc.robot._chain_poses`'
+    rotations of the shanks, by the same arithmetic, without the rest of the poses."""
+    n = quat.shape[0]
+    base = _quat_to_matrix(quat)
+    out = np.empty((n, 4, 3, 3))
+    parent = np.empty((3, 3))
+    child = np.empty((3, 3))
+    for s in range(n):
+        for leg in range(4):
+            parent[:, :] = base[s]
+            for j in range(3):
+                joint = 3 * leg + j
+                k = axes[joint]
+                c = math.cos(joints[s, joint])
+                sn = math.sin(joints[s, joint])
+                i, m = (k + 1) % 3, (k + 2) % 3
+                for r in range(3):
+                    child[r, k] = parent[r, k]
+                    child[r, i] = c * parent[r, i] + sn * parent[r, m]
+                    child[r, m] = c * parent[r, m] - sn * parent[r, i]
+                parent[:, :] = child
+            out[s, leg] = parent
+    return out
+
+
+@njit(cache=True)
 def _roll_turns(
     sigma: np.ndarray,
     base: tuple[np.ndarray, np.ndarray],
@@ -302,6 +335,7 @@ def _roll_turns(
     turn = np.zeros((g, 4, 3))
     steps = np.zeros((g - 1, 4, 3))
     in_base = np.empty((g, 4, 3))
+    m = np.empty((3, 3))
     for _ in range(iterations):
         for k in range(g):
             for leg in range(4):
@@ -314,11 +348,10 @@ def _roll_turns(
         joints, bad = _solve_feet(in_base, knee_rows, legs, slack)
         if bad.any():
             return turn, steps, in_base
-        _, rots, _ = _chain_poses(np.zeros((g, 3)), quat, joints, *chain)
+        rots = _shank_rotations(quat, joints, chain[2])
         for k in range(g - 1):
             for leg in range(4):
-                a, b = rots[3 + 3 * leg, k + 1], rots[3 + 3 * leg, k]
-                m = np.empty((3, 3))
+                a, b = rots[k + 1, leg], rots[k, leg]
                 for i in range(3):
                     for j in range(3):
                         m[i, j] = a[i, 0] * b[j, 0] + a[i, 1] * b[j, 1] + a[i, 2] * b[j, 2]

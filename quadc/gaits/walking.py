@@ -96,6 +96,7 @@ def walk_to(
         _cycle_with_backtracking(
             b, intervals, next_x, params, knee_rule, before_swing, mirrored=_cycle % 2 == 1
         )
+        b.settle()
         if next_x >= goal_x - 1e-9:
             # Square the body over the feet by Rules 1 and 2: the walk ends at rest.
             base_z, pitch = body_pose(b.robot, b.stance.feet)

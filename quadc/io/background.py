@@ -11,12 +11,15 @@ are asked for.
 
 from __future__ import annotations
 
+import io
 import multiprocessing
 import pickle
+import queue
 import signal
+import threading
 from collections.abc import Callable
 from multiprocessing.connection import Connection
-from typing import Generic, TypeVar
+from typing import Any, Generic, Protocol, TypeVar
 
 
 def _portable(err: Exception) -> Exception:
@@ -97,8 +100,148 @@ class Background(Generic[T]):
             self._receive.close()
 
 
+class _Consumer(Protocol):
+    def add(self, item: Any) -> None: ...
+
+    def finish(self) -> Any: ...
+
+
+class _ByItem(pickle.Pickler):
+    """Pickles the items a :class:`Stream` sent by their number: the parent has them."""
+
+    def __init__(self, file: io.BytesIO, numbers: dict[int, int]) -> None:
+        super().__init__(file, pickle.HIGHEST_PROTOCOL)
+        self._numbers = numbers
+
+    def persistent_id(self, obj: Any) -> int | None:
+        return self._numbers.get(id(obj))
+
+
+class _ToItem(pickle.Unpickler):
+    def __init__(self, file: io.BytesIO, items: list[Any]) -> None:
+        super().__init__(file)
+        self._items = items
+
+    def persistent_load(self, pid: Any) -> Any:
+        return self._items[pid]
+
+
+def _stream(receive: Connection, send: Connection, consumer: _Consumer) -> None:
+    """The child of a :class:`Stream`: each item to the consumer, then its result."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    items: list[Any] = []
+    try:
+        while True:
+            message = receive.recv()
+            if isinstance(message, _End):
+                break
+            items.append(message)
+            consumer.add(message)
+        ok, value = True, consumer.finish()
+    except Exception as err:  # handed to the parent, which raises it
+        ok, value = False, _portable(err)
+    buffer = io.BytesIO()
+    try:
+        _ByItem(buffer, {id(item): k for k, item in enumerate(items)}).dump((ok, value))
+    except Exception as err:
+        buffer = io.BytesIO()
+        _ByItem(buffer, {}).dump((False, _portable(err)))
+    send.send_bytes(buffer.getvalue())
+    send.close()
+
+
+class _End:
+    """What tells a :class:`Stream`'s child that no more items come."""
+
+
+class Stream:
+    """Work fed item by item to a forked process while this one goes on making the items
+    (``quadc compile`` times and samples the planner's pieces as it settles them).
+
+    ``consumer.add(item)`` runs in the child for each item :meth:`add` sends (items must
+    pickle), then :meth:`result` is ``consumer.finish()``'s. In the result the items stand for
+    themselves: the parent's own objects, not copies. Where ``fork`` is not available, or
+    with ``fork=False``, the consumer runs here, at each :meth:`add`.
+    """
+
+    def __init__(self, consumer: _Consumer, *, fork: bool = True) -> None:
+        self._consumer = consumer
+        self._items: list[Any] = []
+        self._process = None
+        if fork and "fork" in multiprocessing.get_all_start_methods():
+            context = multiprocessing.get_context("fork")
+            child_receive, self._send = context.Pipe(duplex=False)
+            self._receive, child_send = context.Pipe(duplex=False)
+            self._process = context.Process(
+                target=_stream, args=(child_receive, child_send, consumer), daemon=True
+            )
+            self._process.start()
+            child_receive.close()
+            child_send.close()
+            # Items go through the pipe from a thread of their own: the child takes a while
+            # over some of them, and the pipe's buffer holds a few, so a send from here would
+            # wait for it.
+            self._queue: queue.SimpleQueue[Any] = queue.SimpleQueue()
+            self._sender = threading.Thread(target=self._feed, daemon=True)
+            self._sender.start()
+
+    def _feed(self) -> None:
+        try:
+            while True:
+                item = self._queue.get()
+                self._send.send(item)
+                if isinstance(item, _End):
+                    return
+        except (OSError, ValueError):  # cancelled: the pipe is closed
+            return
+
+    def add(self, item: Any) -> None:
+        """Hand one item to the consumer."""
+        if self._process is None:
+            self._consumer.add(item)
+            return
+        self._items.append(item)
+        self._queue.put(item)
+
+    def result(self) -> Any:
+        """The consumer's result, once it has every item.
+
+        Raises:
+            whatever the consumer raised; RuntimeError if the child process died.
+        """
+        if self._process is None:
+            return self._consumer.finish()
+        try:
+            self._queue.put(_End())
+            self._sender.join()
+            self._send.close()
+            try:
+                data = self._receive.recv_bytes()
+            except EOFError:
+                raise RuntimeError(
+                    f"the background process ended without a result "
+                    f"(exit code {self._process.exitcode})"
+                ) from None
+        finally:
+            self._receive.close()
+            self._process.join()
+        ok, value = _ToItem(io.BytesIO(data), self._items).load()
+        if not ok:
+            raise value
+        return value
+
+    def cancel(self) -> None:
+        """Stop the work; its result is not wanted."""
+        if self._process is not None and self._process.is_alive():
+            self._process.terminate()
+            self._process.join()
+            self._receive.close()
+            self._send.close()  # the sender stops at its next item
+            self._queue.put(_End())
+
+
 class Encoding(Background[bytes]):
     """Files being encoded: ``jobs`` maps a name to a function returning its bytes."""
 
 
-__all__ = ["Background", "Encoding"]
+__all__ = ["Background", "Encoding", "Stream"]
