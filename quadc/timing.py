@@ -430,6 +430,10 @@ def sample(
         # A piece's first sample is the rest where the one before it ends: it is labelled as
         # the piece, so that only the holds at both ends of the table stand.
         moving = ((local > 0.0) | ((local == 0.0) & (k > 0))) & (local < piece.duration)
+        if moving.all():  # every piece but the first and the last, which have the holds
+            configuration[rows] = piece.piece.configuration
+            gait[rows] = piece.piece.gait
+            continue
         configuration[rows] = np.where(
             moving,
             piece.piece.configuration,

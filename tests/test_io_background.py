@@ -127,3 +127,25 @@ def test_a_cancelled_stream_stops_its_process():
     stream.add(1)
     stream.cancel()
     assert stream._process is not None and not stream._process.is_alive()
+
+
+@pytest.mark.parametrize("memory", [True, False])
+def test_a_streams_result_comes_through_memory_or_the_pipe_and_leaves_nothing(
+    memory, tmp_path, monkeypatch
+):
+    from quadc.io import background
+
+    folder = tmp_path / "shm"
+    if memory:
+        folder.mkdir()
+    monkeypatch.setattr(background, "_MEMORY_DIR", str(folder))
+    stream = Stream(_Collect())
+    assert (stream._spill is not None) == memory
+    for k in range(3):
+        stream.add(k)
+    pid, pairs, big = stream.result()
+    assert pid != os.getpid() and [k for _, k in pairs] == [0, 1, 2] and len(big) == 1 << 20
+    assert not folder.exists() or list(folder.iterdir()) == []
+    cancelled = Stream(_Collect())
+    cancelled.cancel()
+    assert not folder.exists() or list(folder.iterdir()) == []

@@ -11,11 +11,14 @@ are asked for.
 
 from __future__ import annotations
 
+import contextlib
 import io
 import multiprocessing
+import os
 import pickle
 import queue
 import signal
+import tempfile
 import threading
 from collections.abc import Callable
 from multiprocessing.connection import Connection
@@ -126,8 +129,10 @@ class _ToItem(pickle.Unpickler):
         return self._items[pid]
 
 
-def _stream(receive: Connection, send: Connection, consumer: _Consumer) -> None:
-    """The child of a :class:`Stream`: each item to the consumer, then its result."""
+def _stream(receive: Connection, send: Connection, consumer: _Consumer, spill: str | None) -> None:
+    """The child of a :class:`Stream`: each item to the consumer, then its result, through
+    the file ``spill`` where it can be written (a large result moves faster through memory
+    than through the pipe), else through the pipe."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     items: list[Any] = []
     try:
@@ -146,8 +151,22 @@ def _stream(receive: Connection, send: Connection, consumer: _Consumer) -> None:
     except Exception as err:
         buffer = io.BytesIO()
         _ByItem(buffer, {}).dump((False, _portable(err)))
+    if spill is not None:
+        try:
+            with open(spill, "wb") as file:
+                file.write(buffer.getbuffer())
+            send.send(True)
+            send.close()
+            return
+        except OSError:  # no room there: through the pipe
+            pass
+    send.send(False)
     send.send_bytes(buffer.getvalue())
     send.close()
+
+
+#: Where a :class:`Stream`'s child leaves its result for the parent, if it exists: memory.
+_MEMORY_DIR = "/dev/shm"
 
 
 class _End:
@@ -168,12 +187,18 @@ class Stream:
         self._consumer = consumer
         self._items: list[Any] = []
         self._process = None
+        self._spill: str | None = None
         if fork and "fork" in multiprocessing.get_all_start_methods():
+            if os.path.isdir(_MEMORY_DIR):
+                descriptor, self._spill = tempfile.mkstemp(prefix="quadc-", dir=_MEMORY_DIR)
+                os.close(descriptor)
             context = multiprocessing.get_context("fork")
             child_receive, self._send = context.Pipe(duplex=False)
             self._receive, child_send = context.Pipe(duplex=False)
             self._process = context.Process(
-                target=_stream, args=(child_receive, child_send, consumer), daemon=True
+                target=_stream,
+                args=(child_receive, child_send, consumer, self._spill),
+                daemon=True,
             )
             self._process.start()
             child_receive.close()
@@ -216,7 +241,13 @@ class Stream:
             self._sender.join()
             self._send.close()
             try:
-                data = self._receive.recv_bytes()
+                spilled = self._receive.recv()
+                if spilled:
+                    assert self._spill is not None
+                    with open(self._spill, "rb") as file:
+                        data = file.read()
+                else:
+                    data = self._receive.recv_bytes()
             except EOFError:
                 raise RuntimeError(
                     f"the background process ended without a result "
@@ -225,6 +256,7 @@ class Stream:
         finally:
             self._receive.close()
             self._process.join()
+            self._remove_spill()
         ok, value = _ToItem(io.BytesIO(data), self._items).load()
         if not ok:
             raise value
@@ -238,6 +270,13 @@ class Stream:
             self._receive.close()
             self._send.close()  # the sender stops at its next item
             self._queue.put(_End())
+        self._remove_spill()
+
+    def _remove_spill(self) -> None:
+        if self._spill is not None:
+            with contextlib.suppress(FileNotFoundError):
+                os.unlink(self._spill)
+            self._spill = None
 
 
 class Encoding(Background[bytes]):
