@@ -283,11 +283,15 @@ class TimeLaw:
                 self._check_pending()
 
     def _quantities(self, rows: list[tuple[PathPoints, np.ndarray, np.ndarray]]) -> dict[str, Any]:
-        """The checks' per-sample quantities of consecutive rows."""
+        """The checks' per-sample quantities of rows (each sample's are its own, so any rows
+        may be put together)."""
         base, pitch, joints, contacts, body = (
             np.concatenate([getattr(p, name) for p, _, _ in rows])
             for name in ("base", "pitch", "joints", "contacts", "body_contact")
         )
+        if joints.shape[0] == 1:  # a table has two samples at least: the one twice
+            twice = self._quantities(rows * 2)
+            return {name: take_rows(value, slice(0, 1)) for name, value in twice.items()}
         table = _table(
             self.meta,
             base,
@@ -321,7 +325,11 @@ class TimeLaw:
             return samples, {}
         self._check_pending()
         count = samples.time.size
-        firsts = np.searchsorted(samples.piece_index, np.arange(1, len(samples.pieces)))
+        # Piece k's rows run from its first to the next one's (the first piece's from the
+        # table's start, the last's to its end): piece_index is sorted between the holds.
+        inner = np.flatnonzero(samples.piece_index >= 0)
+        ordered = samples.piece_index[inner[0] : inner[-1] + 1]
+        firsts = inner[0] + np.searchsorted(ordered, np.arange(1, len(samples.pieces)))
         bounds = np.concatenate([[0], firsts, [count]]).tolist()
         parts = []
         for k, timed in enumerate(samples.pieces):

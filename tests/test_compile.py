@@ -408,7 +408,7 @@ def test_a_settled_piece_cannot_be_taken_back():
     b.settle()
     b.settle()  # nothing new: nothing handed over again
     assert got == [result.samples.pieces[0].piece]
-    with pytest.raises(AssertionError, match="settled"):
+    with pytest.raises(RuntimeError, match="settled"):
         b.undo(mark)
 
 
@@ -641,3 +641,39 @@ def test_courses_the_property_test_found_compile_clean(name):
     )
     result = compile_mission(parse_mission(text, f"{name}.yaml"))
     assert result.report.ok, [v.message for v in result.report.violations[:5]]
+
+
+def test_the_time_law_gives_the_check_quantities_of_the_whole_table_whatever_its_last_piece():
+    # The last piece shorter than the rest hold after it (its rows then lie among the hold's
+    # -1s in piece_index), and quantities asked for a single row.
+    from quadc.check import PER_SAMPLE, CheckContext, per_sample
+    from quadc.compiler import TimeLaw
+
+    result = compiled("gap")
+    pieces = [t.piece for t in result.samples.pieces]
+    short = next(k for k, t in enumerate(result.samples.pieces) if t.duration < 0.15)
+    law = TimeLaw(result.robot, result.terrain, result.mission, result.mission.rate_hz, checks=True)
+    for piece in pieces[: short + 1]:
+        law.add(piece)
+    samples, given = law.finish()
+    assert set(given) == set(PER_SAMPLE) and given["statics"].solved.shape == samples.time.shape
+    from quadc import compiler
+
+    traj = compiler._table(
+        compiler._meta(result.mission, result.robot, result.mission.rate_hz),
+        samples.base,
+        samples.pitch,
+        samples.joints,
+        samples.contacts,
+        samples.body_contact,
+        samples.configuration,
+        samples.gait,
+    )
+    whole = per_sample(CheckContext(traj, result.terrain, result.robot, result.mission.limits))
+    assert np.allclose(
+        given["statics"].torque_fraction, whole["statics"].torque_fraction, atol=1e-8
+    )
+    assert np.array_equal(given["terrain_distances"].distance, whole["terrain_distances"].distance)
+    assert np.array_equal(given["self_distances"].least, whole["self_distances"].least)
+    one = law._quantities([(law._parts[id(pieces[3])][0], *law._parts[id(pieces[3])][1:3])])
+    assert one["statics"].solved.shape[0] == law._parts[id(pieces[3])][0].joints.shape[0]

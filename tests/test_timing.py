@@ -220,7 +220,9 @@ def test_every_piece_starts_on_a_sample_at_rest_and_its_samples_are_its_own():
     for timed in pieces:
         assert timed.duration * rate == pytest.approx(round(timed.duration * rate), abs=1e-9)
     # Each piece's first row is its start stance, at rest: the junction with the one before.
-    first_rows = np.searchsorted(samples.piece_index, np.arange(len(pieces)))
+    inner = np.flatnonzero(samples.piece_index >= 0)  # sorted between the rest holds
+    ordered = samples.piece_index[inner[0] : inner[-1] + 1]
+    first_rows = inner[0] + np.searchsorted(ordered, np.arange(len(pieces)))
     for k in range(1, len(pieces)):
         row = int(first_rows[k])
         assert samples.piece_index[row] == k and samples.piece_index[row - 1] == k - 1

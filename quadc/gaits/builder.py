@@ -308,6 +308,8 @@ def _tripod_torques(
             foot = pos[5 + 5 * support[k], s]
             px[k], py[k] = foot[0], foot[1]
         det = (px[1] - px[0]) * (py[2] - py[0]) - (px[2] - px[0]) * (py[1] - py[0])
+        if det == 0.0:  # three feet in a line hold nothing up
+            return np.inf
         w = np.empty(3)
         w[1] = ((com[s, 0] - px[0]) * (py[2] - py[0]) - (px[2] - px[0]) * (com[s, 1] - py[0])) / det
         w[2] = ((px[1] - px[0]) * (com[s, 1] - py[0]) - (com[s, 0] - px[0]) * (py[1] - py[0])) / det
@@ -661,7 +663,8 @@ class GaitBuilder:
 
     def undo(self, mark: tuple[int, Stance, int]) -> None:
         """Take back every piece and event added since ``mark``."""
-        assert mark[0] >= self._settled, "a settled piece cannot be taken back"
+        if mark[0] < self._settled:
+            raise RuntimeError("a settled piece cannot be taken back")
         del self.pieces[mark[0] :], self.events[mark[2] :]
         del self._creep_state[mark[0] :]
         self.stance = mark[1]

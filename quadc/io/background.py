@@ -129,20 +129,30 @@ class _ToItem(pickle.Unpickler):
         return self._items[pid]
 
 
-def _stream(receive: Connection, send: Connection, consumer: _Consumer, spill: str | None) -> None:
+def _stream(
+    receive: Connection,
+    send: Connection,
+    consumer: _Consumer,
+    spill: str | None,
+    parent_ends: tuple[Connection, Connection],
+) -> None:
     """The child of a :class:`Stream`: each item to the consumer, then its result, through
     the file ``spill`` where it can be written (a large result moves faster through memory
     than through the pipe), else through the pipe."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    for end in parent_ends:  # the parent's ends, inherited: else a pipe never ends here
+        end.close()
     items: list[Any] = []
     try:
         while True:
-            message = receive.recv()
+            message = pickle.loads(receive.recv_bytes())
             if isinstance(message, _End):
                 break
             items.append(message)
             consumer.add(message)
         ok, value = True, consumer.finish()
+    except EOFError:  # the parent went away
+        return
     except Exception as err:  # handed to the parent, which raises it
         ok, value = False, _portable(err)
     buffer = io.BytesIO()
@@ -178,9 +188,10 @@ class Stream:
     (``quadc compile`` times and samples the planner's pieces as it settles them).
 
     ``consumer.add(item)`` runs in the child for each item :meth:`add` sends (items must
-    pickle), then :meth:`result` is ``consumer.finish()``'s. In the result the items stand for
-    themselves: the parent's own objects, not copies. Where ``fork`` is not available, or
-    with ``fork=False``, the consumer runs here, at each :meth:`add`.
+    pickle; each is pickled when it is added, so later changes to it are not seen), then
+    :meth:`result` is ``consumer.finish()``'s. In the result the items stand for themselves:
+    the parent's own objects, not copies. Where ``fork`` is not available, or with
+    ``fork=False``, the consumer runs here, at each :meth:`add`.
     """
 
     def __init__(self, consumer: _Consumer, *, fork: bool = True) -> None:
@@ -188,37 +199,50 @@ class Stream:
         self._items: list[Any] = []
         self._process = None
         self._spill: str | None = None
-        if fork and "fork" in multiprocessing.get_all_start_methods():
+        self._failure: BaseException | None = None
+        if not (fork and "fork" in multiprocessing.get_all_start_methods()):
+            return
+        context = multiprocessing.get_context("fork")
+        child_receive, self._send = context.Pipe(duplex=False)
+        self._receive, child_send = context.Pipe(duplex=False)
+        try:
             if os.path.isdir(_MEMORY_DIR):
                 descriptor, self._spill = tempfile.mkstemp(prefix="quadc-", dir=_MEMORY_DIR)
                 os.close(descriptor)
-            context = multiprocessing.get_context("fork")
-            child_receive, self._send = context.Pipe(duplex=False)
-            self._receive, child_send = context.Pipe(duplex=False)
             self._process = context.Process(
                 target=_stream,
-                args=(child_receive, child_send, consumer, self._spill),
+                args=(
+                    child_receive,
+                    child_send,
+                    consumer,
+                    self._spill,
+                    (self._send, self._receive),
+                ),
                 daemon=True,
             )
             self._process.start()
+        except BaseException:
+            self._process = None
+            for end in (self._send, self._receive):
+                end.close()
+            self._remove_spill()
+            raise
+        finally:
             child_receive.close()
             child_send.close()
-            # Items go through the pipe from a thread of their own: the child takes a while
-            # over some of them, and the pipe's buffer holds a few, so a send from here would
-            # wait for it.
-            self._queue: queue.SimpleQueue[Any] = queue.SimpleQueue()
-            self._sender = threading.Thread(target=self._feed, daemon=True)
-            self._sender.start()
+        # Items go through the pipe from a thread of their own: the child takes a while
+        # over some of them, and the pipe's buffer holds a few, so a send from here would
+        # wait for it.
+        self._queue: queue.SimpleQueue[bytes | None] = queue.SimpleQueue()
+        self._sender = threading.Thread(target=self._feed, daemon=True)
+        self._sender.start()
 
     def _feed(self) -> None:
         try:
-            while True:
-                item = self._queue.get()
-                self._send.send(item)
-                if isinstance(item, _End):
-                    return
-        except (OSError, ValueError):  # cancelled: the pipe is closed
-            return
+            while (data := self._queue.get()) is not None:
+                self._send.send_bytes(data)
+        except BaseException as err:  # raised by result(); cancel() closes the pipe
+            self._failure = err
 
     def add(self, item: Any) -> None:
         """Hand one item to the consumer."""
@@ -226,19 +250,25 @@ class Stream:
             self._consumer.add(item)
             return
         self._items.append(item)
-        self._queue.put(item)
+        self._queue.put(pickle.dumps(item, pickle.HIGHEST_PROTOCOL))
 
     def result(self) -> Any:
         """The consumer's result, once it has every item.
 
         Raises:
-            whatever the consumer raised; RuntimeError if the child process died.
+            whatever the consumer raised; RuntimeError if the child process died or an
+            item could not be sent.
         """
         if self._process is None:
             return self._consumer.finish()
         try:
-            self._queue.put(_End())
+            self._queue.put(pickle.dumps(_End()))
+            self._queue.put(None)
             self._sender.join()
+            if self._failure is not None:
+                raise RuntimeError(
+                    f"an item could not be handed to the background process: {self._failure}"
+                ) from self._failure
             self._send.close()
             try:
                 spilled = self._receive.recv()
@@ -253,23 +283,27 @@ class Stream:
                     f"the background process ended without a result "
                     f"(exit code {self._process.exitcode})"
                 ) from None
-        finally:
-            self._receive.close()
-            self._process.join()
-            self._remove_spill()
+        except BaseException:
+            self.cancel()  # Ctrl-C or an error here: the child's work is not wanted
+            raise
+        self._receive.close()
+        self._process.join()
+        self._remove_spill()
         ok, value = _ToItem(io.BytesIO(data), self._items).load()
         if not ok:
             raise value
         return value
 
     def cancel(self) -> None:
-        """Stop the work; its result is not wanted."""
-        if self._process is not None and self._process.is_alive():
-            self._process.terminate()
+        """Stop the work; its result is not wanted. Nothing of it is left running."""
+        if self._process is not None:
+            if self._process.is_alive():
+                self._process.terminate()
             self._process.join()
+            self._queue.put(None)  # the sender stops; a send to the ended child fails
+            self._sender.join()
             self._receive.close()
-            self._send.close()  # the sender stops at its next item
-            self._queue.put(_End())
+            self._send.close()
         self._remove_spill()
 
     def _remove_spill(self) -> None:
