@@ -219,6 +219,20 @@ def _table(
     )
 
 
+def table_of(samples: Samples, meta: TableMeta) -> Trajectory:
+    """The table of sampled motion."""
+    return _table(
+        meta,
+        samples.base,
+        samples.pitch,
+        samples.joints,
+        samples.contacts,
+        samples.body_contact,
+        samples.configuration,
+        samples.gait,
+    )
+
+
 class TimeLaw:
     """The time law of the planner's pieces, fed as the builder settles them
     (:meth:`GaitBuilder.settle`), so that ``quadc compile`` can do it in another process
@@ -456,16 +470,7 @@ def compile_mission(
         samples, given = law.result()
     finally:
         law.cancel()
-    trajectory = _table(
-        _meta(mission, robot, rate),
-        samples.base,
-        samples.pitch,
-        samples.joints,
-        samples.contacts,
-        samples.body_contact,
-        samples.configuration,
-        samples.gait,
-    )
+    trajectory = table_of(samples, _meta(mission, robot, rate))
     if on_table is not None:
         on_table(trajectory, robot)
     report = run_checks(trajectory, terrain, robot, mission.limits, given=given)
@@ -474,4 +479,4 @@ def compile_mission(
     )
 
 
-__all__ = ["Compiled", "TimeLaw", "build_pieces", "compile_mission", "initial_stance"]
+__all__ = ["Compiled", "TimeLaw", "build_pieces", "compile_mission", "initial_stance", "table_of"]

@@ -659,16 +659,7 @@ def test_the_time_law_gives_the_check_quantities_of_the_whole_table_whatever_its
     assert set(given) == set(PER_SAMPLE) and given["statics"].solved.shape == samples.time.shape
     from quadc import compiler
 
-    traj = compiler._table(
-        compiler._meta(result.mission, result.robot, result.mission.rate_hz),
-        samples.base,
-        samples.pitch,
-        samples.joints,
-        samples.contacts,
-        samples.body_contact,
-        samples.configuration,
-        samples.gait,
-    )
+    traj = compiler.table_of(samples, result.trajectory.meta)
     whole = per_sample(CheckContext(traj, result.terrain, result.robot, result.mission.limits))
     assert np.allclose(
         given["statics"].torque_fraction, whole["statics"].torque_fraction, atol=1e-8
