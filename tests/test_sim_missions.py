@@ -184,12 +184,12 @@ FOUND_IN_PHYSICS = {
 #: What a course with a stones case may fail by in physics: the crawl's heading drift. On its
 #: own layout, whether a crawl turns its heading by a few tenths of a degree or by two, and so
 #: ends some 8 or 17 cm to the side, hangs on the table's last digits: the table of
-#: a_landed_leg_at_a_sand_case_after_stones, moved by a slow random walk of 1e-4 rad on each
-#: joint (a thousandth of what the servos track to), went 0.074, 0.079, 0.083 and 0.173 m off
-#: its plan in MuJoCo; a_stones_case_after_stairs_down's, moved by 1e-9 rad of noise, 0.123,
-#: 0.140, 0.166 and 0.166 m. What these courses were found for (a fall, a shank against the
-#: case or a wall) must not come back; their tracking is measured over many courses and
-#: layouts instead (bench/random_courses.py --simulate).
+#: a_landed_leg_at_a_sand_case_after_stones, moved by a slow random walk of 1e-4 rad (0.006°)
+#: on each joint, went 0.074, 0.079, 0.083 and 0.173 m off its plan in MuJoCo;
+#: a_stones_case_after_stairs_down's, moved by 1e-9 rad of noise, 0.123, 0.140, 0.166 and
+#: 0.166 m. What these courses were found for (a fall, a shank against the case or a wall)
+#: must not come back; their tracking is measured over many courses and layouts instead
+#: (bench/random_courses.py --simulate).
 STONES_DRIFT = ("position tracking", "attitude tracking")
 
 
