@@ -149,3 +149,13 @@ def test_a_streams_result_comes_through_memory_or_the_pipe_and_leaves_nothing(
     cancelled = Stream(_Collect())
     cancelled.cancel()
     assert not folder.exists() or list(folder.iterdir()) == []
+
+
+def test_an_item_that_does_not_pickle_is_refused_when_added_and_nothing_is_left_running():
+    stream = Stream(_Collect())
+    stream.add(1)
+    with pytest.raises((pickle.PicklingError, AttributeError, TypeError)):
+        stream.add(lambda: 0)  # pickled here, on the caller's thread, not later
+    stream.cancel()
+    assert stream._process is not None and not stream._process.is_alive()
+    assert not stream._sender.is_alive()
