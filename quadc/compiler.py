@@ -338,16 +338,8 @@ class TimeLaw:
         if not self.checks:
             return samples, {}
         self._check_pending()
-        count = samples.time.size
-        # Piece k's rows run from its first to the next one's (the first piece's from the
-        # table's start, the last's to its end): piece_index is sorted between the holds.
-        inner = np.flatnonzero(samples.piece_index >= 0)
-        ordered = samples.piece_index[inner[0] : inner[-1] + 1]
-        firsts = inner[0] + np.searchsorted(ordered, np.arange(1, len(samples.pieces)))
-        bounds = np.concatenate([[0], firsts, [count]]).tolist()
         parts = []
-        for k, timed in enumerate(samples.pieces):
-            rows = slice(bounds[k], bounds[k + 1])
+        for timed, rows in zip(samples.pieces, samples.piece_rows(), strict=True):
             mine = PathPoints(
                 samples.base[rows],
                 samples.pitch[rows],

@@ -36,6 +36,7 @@ before and after the table sees no jump.
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass, replace
 
@@ -375,6 +376,16 @@ class Samples:
     pieces: tuple[TimedPiece, ...]
     bound: float
     piece_index: np.ndarray
+
+    def piece_rows(self) -> list[slice]:
+        """The rows each piece was sampled on (:func:`sample`): from its first sample to the
+        next piece's, the first piece's from the table's start and the last's to its end
+        (with their rest holds, whose piece_index is -1)."""
+        inner = np.flatnonzero(self.piece_index >= 0)
+        ordered = self.piece_index[inner[0] : inner[-1] + 1]  # sorted between the holds
+        firsts = inner[0] + np.searchsorted(ordered, np.arange(1, len(self.pieces)))
+        bounds = [0, *firsts.tolist(), self.time.size]
+        return [slice(a, b) for a, b in itertools.pairwise(bounds)]
 
 
 def sample(

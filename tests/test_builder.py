@@ -468,10 +468,18 @@ def test_the_margin_a_shift_keeps_grows_with_a_change_of_grade_by_its_support_fe
     assert b.margin_on(support) == pytest.approx(b.margin + SLOPE_MARGIN_MAX)
 
 
+def segment_point_distance(a, b, p):
+    """Distances (N, K) from points p (K, 2) to the segments a–b (N, 2), as NumPy did."""
+    ab = (b - a)[:, None, :]
+    ap = p[None, :, :] - a[:, None, :]
+    length2 = np.maximum((ab * ab).sum(axis=-1), 1e-18)
+    t = np.clip((ap * ab).sum(axis=-1) / length2, 0.0, 1.0)
+    return np.linalg.norm(ap - t[..., None] * ab, axis=-1)
+
+
 def _numpy_leg_gaps(b, piece, legs, sigma, shifts):
     """GaitBuilder.leg_gaps_off_plan as NumPy computed it before it was compiled."""
     from quadc.gaits.builder import CRAWL_SHANK_LAG, SHANK_RADIUS, THIGH_RADIUS
-    from quadc.gaits.builder import _segment_point_distance as segment_point_distance
     from quadc.robot import LEGS
 
     kin, _ = b._kinematics(piece, sigma)

@@ -220,11 +220,11 @@ def test_every_piece_starts_on_a_sample_at_rest_and_its_samples_are_its_own():
     for timed in pieces:
         assert timed.duration * rate == pytest.approx(round(timed.duration * rate), abs=1e-9)
     # Each piece's first row is its start stance, at rest: the junction with the one before.
-    inner = np.flatnonzero(samples.piece_index >= 0)  # sorted between the rest holds
-    ordered = samples.piece_index[inner[0] : inner[-1] + 1]
-    first_rows = inner[0] + np.searchsorted(ordered, np.arange(len(pieces)))
+    rows_of = samples.piece_rows()
+    assert rows_of[0].start == 0 and rows_of[-1].stop == samples.time.size
     for k in range(1, len(pieces)):
-        row = int(first_rows[k])
+        row = rows_of[k].start
+        assert rows_of[k - 1].stop == row
         assert samples.piece_index[row] == k and samples.piece_index[row - 1] == k - 1
         start = pieces[k].piece.evaluate(result.robot, np.array([0.0])).joints[0]
         assert np.array_equal(samples.joints[row], start)

@@ -186,15 +186,6 @@ _NO_FEET = np.empty((0, 3))
 _LINK_SAMPLES = np.linspace(0.0, 1.0, 7)
 
 
-def _segment_point_distance(a: np.ndarray, b: np.ndarray, p: np.ndarray) -> np.ndarray:
-    """Distances (N, K) from points p (K, 2) to the segments a–b (N, 2)."""
-    ab = (b - a)[:, None, :]
-    ap = p[None, :, :] - a[:, None, :]
-    length2 = np.maximum((ab * ab).sum(axis=-1), 1e-18)
-    t = np.clip((ap * ab).sum(axis=-1) / length2, 0.0, 1.0)
-    return np.linalg.norm(ap - t[..., None] * ab, axis=-1)
-
-
 @njit(cache=True)
 def _fit_height_of(
     base: np.ndarray, rot: np.ndarray, feet: np.ndarray, hips: np.ndarray, limit: float
