@@ -140,9 +140,30 @@ def test_a_swing_that_drops_straight_last_is_c1_and_comes_down_over_its_landing(
         assert np.abs(np.diff(direction, axis=0)).max() < 1e-2
 
 
+def rotation_vector(rot):
+    """Rotation vectors (..., 3) of rotation matrices (..., 3, 3), as NumPy computed them."""
+    skew = 0.5 * np.stack(
+        [
+            rot[..., 2, 1] - rot[..., 1, 2],
+            rot[..., 0, 2] - rot[..., 2, 0],
+            rot[..., 1, 0] - rot[..., 0, 1],
+        ],
+        axis=-1,
+    )
+    sin = np.linalg.norm(skew, axis=-1)
+    cos = 0.5 * (np.trace(rot, axis1=-2, axis2=-1) - 1.0)
+    angle = np.arctan2(sin, cos)
+    scale = np.where(sin > 1e-12, angle / np.maximum(sin, 1e-300), 1.0)
+    return skew * scale[..., None]
+
+
 def _numpy_turns(move, robot):
     """BodyMove's rolled turns as NumPy computed them before they were compiled."""
-    from quadc.gaits.motion import _ROLL_GRID, rotation_vector, shank_rotations
+    from quadc.gaits.motion import _ROLL_GRID
+    from quadc.robot import pitch_quat
+
+    def shank_rotations(robot, pitch, joints):
+        return robot.shank_rotations(pitch_quat(np.atleast_1d(pitch)), joints)
 
     sigma = _ROLL_GRID
     _, pitch = move.body_path(sigma)

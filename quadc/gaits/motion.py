@@ -180,30 +180,8 @@ def _smooth(sigma: np.ndarray) -> np.ndarray:
     return np.asarray(sigma, dtype=float)
 
 
-def rotation_vector(rot: np.ndarray) -> np.ndarray:
-    """Rotation vectors (..., 3) of rotation matrices (..., 3, 3): axis times angle [rad]."""
-    skew = 0.5 * np.stack(
-        [
-            rot[..., 2, 1] - rot[..., 1, 2],
-            rot[..., 0, 2] - rot[..., 2, 0],
-            rot[..., 1, 0] - rot[..., 0, 1],
-        ],
-        axis=-1,
-    )
-    sin = np.linalg.norm(skew, axis=-1)
-    cos = 0.5 * (np.trace(rot, axis1=-2, axis2=-1) - 1.0)
-    angle = np.arctan2(sin, cos)
-    scale = np.where(sin > 1e-12, angle / np.maximum(sin, 1e-300), 1.0)
-    return skew * scale[..., None]
-
-
 #: σ samples on which a BodyMove integrates its feet's rolling (each step a fraction of a degree).
 _ROLL_GRID = np.linspace(0.0, 1.0, 129)
-
-
-def shank_rotations(robot: Robot, pitch: np.ndarray, joints: np.ndarray) -> np.ndarray:
-    """World orientation of each leg's shank (and foot) (M, 4, 3, 3)."""
-    return robot.shank_rotations(pitch_quat(np.atleast_1d(pitch)), joints)
 
 
 class SurfaceNormals:
@@ -774,7 +752,5 @@ __all__ = [
     "bezier",
     "bezier_swing",
     "feet_world",
-    "rotation_vector",
-    "shank_rotations",
     "swing_curve",
 ]
