@@ -59,6 +59,12 @@ def test_a_cancelled_encoding_stops_its_process():
     assert encoding._process is not None and not encoding._process.is_alive()
 
 
+def test_an_encoding_whose_process_dies_says_so_with_its_exit_code():
+    encoding = Encoding({"csv": lambda: b"a", "mcap": lambda: os._exit(4)})
+    with pytest.raises(RuntimeError, match="ended without a result \\(exit code 4\\)"):
+        encoding.result()
+
+
 def test_without_fork_the_encoders_run_when_asked(monkeypatch):
     monkeypatch.setattr(multiprocessing, "get_all_start_methods", lambda: ["spawn"])
     encoding = Encoding({"pid": lambda: b"%d" % os.getpid()})
@@ -159,3 +165,38 @@ def test_an_item_that_does_not_pickle_is_refused_when_added_and_nothing_is_left_
     stream.cancel()
     assert stream._process is not None and not stream._process.is_alive()
     assert not stream._sender.is_alive()
+
+
+class _DieAt(_Collect):
+    """A Stream consumer whose process dies (as if killed) at one item."""
+
+    def add(self, item: object) -> None:
+        if len(self.items) == self.fail_at:
+            os._exit(3)
+        self.items.append(item)
+
+
+@pytest.mark.parametrize(
+    ("size", "message"),
+    [
+        (16, "ended without a result \\(exit code 3\\)"),
+        (1 << 18, "could not be handed to the background process: .*Broken pipe"),
+    ],
+)
+def test_a_stream_whose_process_dies_raises_and_leaves_nothing(
+    size, message, tmp_path, monkeypatch
+):
+    # Small items are all in the pipe before the child dies: no result comes. Large ones fill
+    # the pipe, so the sender thread's write fails: that failure is raised.
+    from quadc.io import background
+
+    monkeypatch.setattr(background, "_MEMORY_DIR", str(tmp_path))
+    stream = Stream(_DieAt(fail_at=2))
+    for k in range(20):
+        stream.add(bytes([k]) * size)
+    with pytest.raises(RuntimeError, match=message):
+        stream.result()
+    assert stream._process is not None and not stream._process.is_alive()
+    assert stream._process.exitcode == 3
+    assert not stream._sender.is_alive()
+    assert list(tmp_path.iterdir()) == []

@@ -37,6 +37,12 @@ def _portable(err: Exception) -> Exception:
 T = TypeVar("T")
 
 
+def _ended_without_result(process: Any) -> str:
+    """What to say of a child whose pipe ended before its result came."""
+    process.join(timeout=5.0)  # its pipe closes as it exits: its exit code comes a moment later
+    return f"the background process ended without a result (exit code {process.exitcode})"
+
+
 def _run(send: Connection, jobs: dict[str, Callable[[], object]]) -> None:
     """The child: each job's result, or the exception it raised, in order."""
     # Ctrl-C reaches the whole process group: the parent stops this process itself.
@@ -83,10 +89,7 @@ class Background(Generic[T]):
                 try:
                     name, ok, value = self._receive.recv()
                 except EOFError:
-                    raise RuntimeError(
-                        f"the background process ended without a result "
-                        f"(exit code {self._process.exitcode})"
-                    ) from None
+                    raise RuntimeError(_ended_without_result(self._process)) from None
                 if not ok:
                     raise value
                 out[name] = value
@@ -279,10 +282,7 @@ class Stream:
                 else:
                     data = self._receive.recv_bytes()
             except EOFError:
-                raise RuntimeError(
-                    f"the background process ended without a result "
-                    f"(exit code {self._process.exitcode})"
-                ) from None
+                raise RuntimeError(_ended_without_result(self._process)) from None
         except BaseException:
             self.cancel()  # Ctrl-C or an error here: the child's work is not wanted
             raise
