@@ -26,6 +26,7 @@ from quadc.io.csv import csv_bytes, parse_csv
 from quadc.io.mcap import (
     EPOCH_NS,
     _CdrWriter,
+    _link_transforms,
     _state_json,
     _state_texts,
     _string_messages,
@@ -300,6 +301,27 @@ def test_tf_by_mcap_ros2_matches_kinematics(path: Path, table: Trajectory, robot
                 name = f"{leg}_{link}"
                 np.testing.assert_allclose(poses[name][0], kin.positions[name][k], atol=1e-12)
                 np.testing.assert_allclose(poses[name][1], kin.rotations[name][k], atol=1e-12)
+
+
+def test_link_transforms_compose_to_the_kinematics_for_any_angles(robot: Robot) -> None:
+    # Angles past ±π too (a table from any CSV can be exported): the same rotation, w >= 0.
+    joints = np.random.default_rng(7).uniform(-4.0, 4.0, (200, 12))
+    joints[:3] = [[np.pi] * 12, [-np.pi] * 12, [0.0] * 12]
+    n = joints.shape[0]
+    kin = robot.kinematics(np.zeros((n, 3)), np.tile([0.0, 0.0, 0.0, 1.0], (n, 1)), joints)
+    poses = {"base": (np.zeros((n, 3)), np.tile(np.eye(3), (n, 1, 1)))}
+    for parent, child, pose in _link_transforms(robot, joints).moving:
+        assert np.all(pose[:, 6] >= 0.0)
+        np.testing.assert_allclose(np.linalg.norm(pose[:, 3:], axis=1), 1.0, atol=1e-15)
+        p_parent, r_parent = poses[parent]
+        local = quat_to_matrix(pose[:, 3:])
+        poses[child] = (
+            p_parent + np.einsum("nij,nj->ni", r_parent, pose[:, :3]),
+            r_parent @ local,
+        )
+        np.testing.assert_allclose(poses[child][0], kin.positions[child], atol=1e-12)
+        np.testing.assert_allclose(poses[child][1], kin.rotations[child], atol=1e-12)
+    assert len(poses) == 13
 
 
 def test_latched_topics_by_mcap_ros2(path: Path, robot: Robot) -> None:

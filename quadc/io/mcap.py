@@ -8,8 +8,10 @@ FILE`` and Foxglove open it. Topics:
   canonical order; ``position`` is the table; ``velocity`` is estimated from it by central
   differences (one-sided at the two ends, ``numpy.gradient``); ``effort`` is empty.
 * ``/tf`` tf2_msgs/msg/TFMessage, one per sample: ``odom``→``base`` from the table's base
-  pose, then for each leg ``base``→``<leg>_HIP``→``<leg>_THIGH``→``<leg>_SHANK`` from
-  :meth:`~quadc.robot.Robot.kinematics`, so a URDF layer animates in "transforms" mode.
+  pose, then for each leg ``base``→``<leg>_HIP``→``<leg>_THIGH``→``<leg>_SHANK``: each
+  joint's offset in its parent link and its turn about its axis (the kinematics of
+  :meth:`~quadc.robot.Robot.kinematics`, link by link), so a URDF layer animates in
+  "transforms" mode.
 * ``/tf_static`` tf2_msgs/msg/TFMessage, once: the fixed joints ``<leg>_SHANK``→``<leg>_FOOT``
   and ``base``→``<leg>_WHEEL``, as the URDF places them.
 * ``/robot_description`` std_msgs/msg/String, once: the URDF text.
@@ -445,21 +447,26 @@ class _Transforms:
 
 
 def _link_transforms(robot: Robot, joints: np.ndarray) -> _Transforms:
-    """Link-to-link transforms from the robot's kinematics, independent of the base pose."""
+    """Link-to-link transforms from the robot's kinematics, independent of the base pose.
+
+    Each moving link sits at its joint's fixed offset in its parent and turns about the
+    joint's coordinate axis (:attr:`~quadc.robot.Robot.chain`): by ``q`` about axis ``k`` the
+    quaternion is sin(q/2) e_k, cos(q/2), signed so that w >= 0.
+    """
     n = joints.shape[0]
-    origin = np.zeros((n, 3))
-    identity = np.tile([0.0, 0.0, 0.0, 1.0], (n, 1))
-    # With the base at the origin the kinematics' "world" poses are poses in the base frame.
-    kin = robot.kinematics(origin, identity, joints)
+    offsets, _, axes = robot.chain
+    half = 0.5 * np.asarray(joints, dtype=float)
+    sign = np.where(np.cos(half) < 0.0, -1.0, 1.0)
     moving = []
-    for leg in LEGS:
+    for i, leg in enumerate(LEGS):
         chain = [BASE_FRAME, f"{leg}_HIP", f"{leg}_THIGH", f"{leg}_SHANK"]
-        for parent, child in itertools.pairwise(chain):
-            rot_parent = kin.rotations[parent]
-            offset = kin.positions[child] - kin.positions[parent]
-            translation = np.einsum("nji,nj->ni", rot_parent, offset)
-            rotation = np.einsum("nji,njk->nik", rot_parent, kin.rotations[child])
-            moving.append((parent, child, np.hstack([translation, _matrix_to_quat(rotation)])))
+        for j, (parent, child) in enumerate(itertools.pairwise(chain)):
+            joint = 3 * i + j
+            pose = np.zeros((n, 7))
+            pose[:, :3] = offsets[i, j]
+            pose[:, 3 + axes[joint]] = sign[:, joint] * np.sin(half[:, joint])
+            pose[:, 6] = sign[:, joint] * np.cos(half[:, joint])
+            moving.append((parent, child, pose))
     # The fixed joints as the URDF places them: Pinocchio's frame placements relative to the
     # parent link (the SHANK for a foot, the base for a wheel), rotation included.
     fixed = []
