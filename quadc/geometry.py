@@ -18,24 +18,25 @@ def convex_hull(points: np.ndarray) -> np.ndarray:
 
     Fewer than three points, or collinear ones, give the hull's extreme points (1 or 2).
     """
-    pts = np.unique(np.asarray(points, dtype=float).reshape(-1, 2), axis=0)
-    if pts.shape[0] < 3:
-        return pts
+    # Distinct points in lexicographic order, as np.unique(axis=0) gives them; Python floats,
+    # since a support polygon has a handful of points and NumPy's per-call cost is the bulk.
+    pts = sorted(set(map(tuple, np.asarray(points, dtype=float).reshape(-1, 2).tolist())))
+    if len(pts) < 3:
+        return np.array(pts, dtype=float).reshape(-1, 2)
+    tolerance = COLLINEAR_TOLERANCE**2
 
-    def cross(o: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
-        return float((a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0]))
+    def chain(ordered: list[tuple[float, float]]) -> list[tuple[float, float]]:
+        out: list[tuple[float, float]] = []
+        for p in ordered:
+            while len(out) >= 2:
+                (ox, oy), (ax, ay) = out[-2], out[-1]
+                if (ax - ox) * (p[1] - oy) - (ay - oy) * (p[0] - ox) > tolerance:
+                    break
+                out.pop()
+            out.append(p)
+        return out
 
-    lower: list[np.ndarray] = []
-    for p in pts:
-        while len(lower) >= 2 and cross(lower[-2], lower[-1], p) <= COLLINEAR_TOLERANCE**2:
-            lower.pop()
-        lower.append(p)
-    upper: list[np.ndarray] = []
-    for p in pts[::-1]:
-        while len(upper) >= 2 and cross(upper[-2], upper[-1], p) <= COLLINEAR_TOLERANCE**2:
-            upper.pop()
-        upper.append(p)
-    return np.array(lower[:-1] + upper[:-1])
+    return np.array(chain(pts)[:-1] + chain(pts[::-1])[:-1])
 
 
 def polygon_margin(hull: np.ndarray, point: np.ndarray) -> float:

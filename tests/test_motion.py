@@ -248,3 +248,17 @@ def test_the_compiled_shank_rotations_are_the_kinematics_bit_for_bit():
     shanks = _shank_rotations(quat, joints, robot.chain[2])
     for leg in range(4):
         assert np.array_equal(shanks[:, leg], rot[3 + 3 * leg])
+
+
+def test_the_compiled_bezier_is_the_numpy_expression_bit_for_bit():
+    from quadc.gaits.motion import bezier
+
+    rng = np.random.default_rng(11)
+    for _ in range(300):
+        p0, p1, p2, p3 = (rng.uniform(-1.0, 1.0, 3) for _ in range(4))
+        s = np.concatenate([rng.uniform(0.0, 1.0, 40), np.linspace(0.0, 1.0, 33)])
+        t = s[:, None]
+        expected = (
+            (1 - t) ** 3 * p0 + 3 * (1 - t) ** 2 * t * p1 + 3 * (1 - t) * t**2 * p2 + t**3 * p3
+        )
+        assert np.array_equal(bezier((p0, p1, p2, p3), s), expected)

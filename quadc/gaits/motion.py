@@ -524,9 +524,27 @@ def bezier_swing(
 
 def bezier(points: tuple[np.ndarray, ...], s: np.ndarray) -> np.ndarray:
     """Points (M, 3) of a cubic Bézier curve at parameters s (M,)."""
-    p0, p1, p2, p3 = points
-    s = s[:, None]
-    return (1 - s) ** 3 * p0 + 3 * (1 - s) ** 2 * s * p1 + 3 * (1 - s) * s**2 * p2 + s**3 * p3
+    p0, p1, p2, p3 = (np.asarray(p, dtype=float) for p in points)
+    return _bezier(np.ascontiguousarray(s, dtype=float), p0, p1, p2, p3)
+
+
+@njit(cache=True)
+def _bezier(
+    s: np.ndarray, p0: np.ndarray, p1: np.ndarray, p2: np.ndarray, p3: np.ndarray
+) -> np.ndarray:
+    """:func:`bezier`, compiled: the NumPy expression (1 - s)³ p0 + 3 (1 - s)² s p1 +
+    3 (1 - s) s² p2 + s³ p3, operation for operation (powers by ``pow``, as NumPy takes
+    them), so the points are NumPy's bit for bit."""
+    out = np.empty((s.size, 3))
+    for k in range(s.size):
+        u = 1.0 - s[k]
+        a = math.pow(u, 3.0)
+        b = 3.0 * (u * u) * s[k]
+        c = 3.0 * u * (s[k] * s[k])
+        d = math.pow(s[k], 3.0)
+        for r in range(3):
+            out[k, r] = a * p0[r] + b * p1[r] + c * p2[r] + d * p3[r]
+    return out
 
 
 @dataclass(frozen=True)
