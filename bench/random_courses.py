@@ -5,7 +5,8 @@ clean. Prints; asserts nothing (tests/test_capability_property.py is the test).
 python bench/random_courses.py [--n 40] [--seed 1] [--packed] [--simulate]
 
 The courses are drawn from the property test's own strategies (one or two obstacles, each
-followed by 1.5 m of flat), reproducibly for a seed. ``--packed`` draws two or three obstacles
+followed by 1.5 m of flat), reproducibly for a seed, whatever quadc's code (see
+:func:`_no_source_constants`). ``--packed`` draws two or three obstacles
 with 0.3-1.0 m of flat between them instead, outside the property test's domain. For each
 course: ``ok``, ``refused`` (quadc's own error, naming where), ``check fails`` (the compiler
 refused its table) or ``crash`` (anything else: a defect), and with ``--simulate`` the verdict of
@@ -20,6 +21,8 @@ import sys
 import tempfile
 import time
 from collections import Counter
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 from hypothesis import HealthCheck, Phase, given, seed, settings
@@ -72,8 +75,36 @@ def draw(n: int, seed_value: int, packed: bool) -> list[str]:
         if text not in texts:
             texts.append(text)
 
-    collect()
+    with _no_source_constants():
+        collect()
     return texts[:n]
+
+
+@contextmanager
+def _no_source_constants() -> Iterator[None]:
+    """Draws without the literals of the code under test. Hypothesis (6.131 on) mixes the
+    constants it finds in local modules (quadc's own source) into 5 % of its draws, so a
+    change to any literal in quadc would change every course drawn for a seed; with them out,
+    the same seed gives the same courses whatever the code (private API; where it is not
+    there, nothing is changed)."""
+    try:
+        from hypothesis.internal.conjecture import providers
+        from hypothesis.internal.constants_ast import Constants
+    except ImportError:  # pragma: no cover - another Hypothesis
+        yield
+        return
+    original = getattr(providers, "_get_local_constants", None)
+    cache = getattr(providers, "CONSTANTS_CACHE", None)
+    if original is None or cache is None:  # pragma: no cover - another Hypothesis
+        yield
+        return
+    providers._get_local_constants = Constants
+    cache.cache.clear()  # constants allowed per draw, computed with the local ones
+    try:
+        yield
+    finally:
+        providers._get_local_constants = original
+        cache.cache.clear()
 
 
 def simulate(text: str, table: bytes, work: Path, k: int) -> tuple[bool, str]:
