@@ -84,7 +84,8 @@ def draw(n: int, seed_value: int, packed: bool) -> list[str]:
 def _no_source_constants() -> Iterator[None]:
     """Draws without the literals of the code under test. Hypothesis (6.131 on) mixes the
     constants it finds in local modules (quadc's own source) into 5 % of its draws, so a
-    change to any literal in quadc would change every course drawn for a seed; with them out,
+    change to a literal in quadc, or one more module imported, changed many of the courses
+    drawn for a seed (30 of 40 for seed 26, four modules more); with them out,
     the same seed gives the same courses whatever the code (private API; where it is not
     there, nothing is changed)."""
     try:

@@ -3,28 +3,41 @@ figures of its physics runs are compared across versions of the code."""
 
 from __future__ import annotations
 
-import importlib
-import importlib.util
+import hashlib
+import subprocess
 import sys
 from pathlib import Path
 
-BENCH = Path(__file__).resolve().parent.parent / "bench" / "random_courses.py"
+ROOT = Path(__file__).resolve().parent.parent
+
+#: Draws 30 courses for seed 26 in a fresh interpreter, after importing the modules given;
+#: prints a digest of them.
+_DRAW = """
+import hashlib, importlib, sys
+sys.path.insert(0, "bench")
+for name in sys.argv[1:]:
+    importlib.import_module(name)
+import random_courses
+texts = random_courses.draw(30, 26, False)
+assert len(set(texts)) == 30
+print(hashlib.sha256("".join(texts).encode()).hexdigest())
+"""
 
 
-def _bench():
-    spec = importlib.util.spec_from_file_location("random_courses", BENCH)
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    sys.modules.setdefault("random_courses", module)
-    spec.loader.exec_module(module)
-    return module
+def _digest(*modules: str) -> str:
+    run = subprocess.run(
+        [sys.executable, "-c", _DRAW, *modules],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+    return run.stdout.strip()
 
 
 def test_a_seed_draws_the_same_courses_whatever_local_code_is_loaded():
-    bench = _bench()
-    before = bench.draw(30, 26, False)
-    # Modules full of literals Hypothesis would otherwise mix into its draws.
-    for name in ("quadc.sim", "quadc.plots", "tests.test_compile", "tests.test_sim_missions"):
-        importlib.import_module(name)
-    assert bench.draw(30, 26, False) == before
-    assert len(before) == 30 and len(set(before)) == 30
+    # Modules full of literals, which Hypothesis would otherwise mix into its draws; each
+    # draw in a fresh interpreter, so what the test session imported does not matter.
+    loaded = _digest("quadc.sim", "quadc.plots", "tests.test_compile", "tests.test_sim_missions")
+    assert loaded == _digest()
+    assert len(loaded) == len(hashlib.sha256().hexdigest())

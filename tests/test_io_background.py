@@ -168,30 +168,34 @@ def test_an_item_that_does_not_pickle_is_refused_when_added_and_nothing_is_left_
 
 
 class _DieAt(_Collect):
-    """A Stream consumer whose process dies (as if killed) at one item."""
+    """A Stream consumer whose process dies (as if killed) at one item, or at the end."""
 
     def add(self, item: object) -> None:
         if len(self.items) == self.fail_at:
             os._exit(3)
         self.items.append(item)
 
+    def finish(self) -> tuple[int, list[tuple[object, int]], bytes]:
+        os._exit(3)
+
 
 @pytest.mark.parametrize(
-    ("size", "message"),
+    ("fail_at", "size", "message"),
     [
-        (16, "ended without a result \\(exit code 3\\)"),
-        (1 << 18, "could not be handed to the background process: .*Broken pipe"),
+        # Every item was read, then the child died: no result comes.
+        (None, 16, "ended without a result \\(exit code 3\\)"),
+        # It died at the third item: the next, larger than the pipe holds, cannot be
+        # written, and the sender thread's failure is raised.
+        (2, 1 << 18, "could not be handed to the background process: .*Broken pipe"),
     ],
 )
 def test_a_stream_whose_process_dies_raises_and_leaves_nothing(
-    size, message, tmp_path, monkeypatch
+    fail_at, size, message, tmp_path, monkeypatch
 ):
-    # Small items are all in the pipe before the child dies: no result comes. Large ones fill
-    # the pipe, so the sender thread's write fails: that failure is raised.
     from quadc.io import background
 
     monkeypatch.setattr(background, "_MEMORY_DIR", str(tmp_path))
-    stream = Stream(_DieAt(fail_at=2))
+    stream = Stream(_DieAt(fail_at=fail_at))
     for k in range(20):
         stream.add(bytes([k]) * size)
     with pytest.raises(RuntimeError, match=message):

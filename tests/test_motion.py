@@ -250,7 +250,11 @@ def test_the_compiled_shank_rotations_are_the_kinematics_bit_for_bit():
         assert np.array_equal(shanks[:, leg], rot[3 + 3 * leg])
 
 
-def test_the_compiled_bezier_is_the_numpy_expression_bit_for_bit():
+def test_the_compiled_bezier_is_the_numpy_expression():
+    # Bit for bit where NumPy's power is the C library's (this machine's AVX2); with SVML's
+    # (AVX-512) the cubes may differ in their last bit.
+    import math
+
     from quadc.gaits.motion import bezier
 
     rng = np.random.default_rng(11)
@@ -261,4 +265,9 @@ def test_the_compiled_bezier_is_the_numpy_expression_bit_for_bit():
         expected = (
             (1 - t) ** 3 * p0 + 3 * (1 - t) ** 2 * t * p1 + 3 * (1 - t) * t**2 * p2 + t**3 * p3
         )
-        assert np.array_equal(bezier((p0, p1, p2, p3), s), expected)
+        got = bezier((p0, p1, p2, p3), s)
+        cubes = np.concatenate([(1 - s) ** 3, s**3])
+        if cubes.tolist() == [math.pow(x, 3.0) for x in np.concatenate([1 - s, s]).tolist()]:
+            assert np.array_equal(got, expected)
+        else:
+            np.testing.assert_allclose(got, expected, rtol=0.0, atol=2e-15)

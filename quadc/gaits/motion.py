@@ -533,8 +533,9 @@ def _bezier(
     s: np.ndarray, p0: np.ndarray, p1: np.ndarray, p2: np.ndarray, p3: np.ndarray
 ) -> np.ndarray:
     """:func:`bezier`, compiled: the NumPy expression (1 - s)³ p0 + 3 (1 - s)² s p1 +
-    3 (1 - s) s² p2 + s³ p3, operation for operation (powers by ``pow``, as NumPy takes
-    them), so the points are NumPy's bit for bit."""
+    3 (1 - s) s² p2 + s³ p3, operation for operation, the cubes by the C library's ``pow``.
+    That is NumPy's own power on most CPUs, so the points are NumPy's bit for bit there;
+    where NumPy takes its powers from SVML (AVX-512) they may differ in the last bit."""
     out = np.empty((s.size, 3))
     for k in range(s.size):
         u = 1.0 - s[k]
