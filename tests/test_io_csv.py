@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
 from pathlib import Path
 
@@ -59,19 +60,42 @@ def test_awkward_floats_print_exactly() -> None:
     table = body_shift_table().slice(0, n)
     joints = np.array(table.joints)
     joints[:, 0] = AWKWARD_FLOATS
-    awkward = Trajectory(
-        **{**{f: getattr(table, f) for f in ("time", "base_position", "base_quat")}},
-        joints=joints,
-        contacts=table.contacts,
-        body_contact=table.body_contact,
-        configuration=table.configuration,
-        gait=table.gait,
-        meta=table.meta,
-    )
+    awkward = dataclasses.replace(table, joints=joints)
     back = parse_csv(csv_bytes(awkward))
     assert back == awkward
     assert np.signbit(back.joints[1, 0]) and back.joints[1, 0] == 0.0
     assert back.joints[6, 0] == 0.1 + 0.2 != 0.3
+
+
+def _csv_row_by_row(traj: Trajectory) -> bytes:
+    """The CSV text cell by cell, each float by its own repr: what csv_bytes must write."""
+    lines = [f"# {key}: {value}" for key, value in traj.meta.fields().items()]
+    lines.append(",".join(TABLE_COLUMNS))
+    floats = np.hstack([traj.time[:, None], traj.base_position, traj.base_quat, traj.joints])
+    flags = np.hstack([traj.contacts, traj.body_contact[:, None]])
+    for k in range(traj.n):
+        cells = [repr(v) for v in floats[k].tolist()]
+        cells += ["1" if f else "0" for f in flags[k].tolist()]
+        cells += [traj.configuration[k], traj.gait[k]]
+        lines.append(",".join(cells))
+    return ("\n".join(lines) + "\n").encode("utf-8")
+
+
+@given(trajectories())
+def test_the_text_is_each_cells_repr(traj: Trajectory) -> None:
+    assert csv_bytes(traj) == _csv_row_by_row(traj)
+
+
+def test_a_repeated_value_is_written_again_as_itself_signed_zeros_too() -> None:
+    table = body_shift_table()
+    joints = np.array(table.joints)
+    joints[:, 0] = np.where(np.arange(table.n) % 3 == 0, -0.0, 0.0)  # runs of ±0.0
+    joints[:, 1] = joints[0, 1]  # one value all along
+    joints[1::2, 2] = joints[0:-1:2, 2][: joints[1::2, 2].size]  # pairs of equal rows
+    table = dataclasses.replace(table, joints=joints)
+    data = csv_bytes(table)
+    assert data == _csv_row_by_row(table)
+    assert np.array_equal(np.signbit(parse_csv(data).joints[:, 0]), np.arange(table.n) % 3 == 0)
 
 
 @given(trajectories())

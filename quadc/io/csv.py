@@ -50,21 +50,31 @@ _COMMENT = re.compile(r"#\s*([A-Za-z_][A-Za-z0-9_]*)\s*:(.*)")
 
 
 def csv_bytes(traj: Trajectory) -> bytes:
-    """The CSV text of a table, encoded UTF-8."""
+    """The CSV text of a table, encoded UTF-8.
+
+    Each float is written as ``repr`` writes it (the shortest text that reads back to the same
+    float). Most cells repeat the one above them (the feet that stand while one swings, the
+    base while it holds), so each column's text is made once per change of its value, bit for
+    bit (``-0.0`` is not ``0.0``), and carried down.
+    """
     lines = [f"# {key}: {value}" for key, value in traj.meta.fields().items()]
     lines.append(",".join(TABLE_COLUMNS))
-    floats = np.hstack(
-        [traj.time[:, None], traj.base_position, traj.base_quat, traj.joints]
-    ).tolist()
-    flags = np.hstack([traj.contacts, traj.body_contact[:, None]]).tolist()
-    configuration = traj.configuration.tolist()
-    gait = traj.gait.tolist()
-    for k in range(traj.n):
-        cells = [repr(v) for v in floats[k]]
-        cells.extend("1" if f else "0" for f in flags[k])
-        cells.append(configuration[k])
-        cells.append(gait[k])
-        lines.append(",".join(cells))
+    floats = np.ascontiguousarray(
+        np.hstack([traj.time[:, None], traj.base_position, traj.base_quat, traj.joints]),
+        dtype=np.float64,
+    )
+    bits = floats.view(np.int64)
+    columns = []
+    for j in range(floats.shape[1]):
+        change = np.ones(traj.n, dtype=bool)
+        change[1:] = bits[1:, j] != bits[:-1, j]
+        texts = np.array([repr(v) for v in floats[change, j].tolist()], dtype=object)
+        columns.append(texts[np.cumsum(change) - 1])
+    flags = np.hstack([traj.contacts, traj.body_contact[:, None]])
+    columns.extend(np.where(flags[:, j], "1", "0").astype(object) for j in range(flags.shape[1]))
+    columns.append(np.asarray(traj.configuration, dtype=object))
+    columns.append(np.asarray(traj.gait, dtype=object))
+    lines.extend(",".join(row) for row in np.stack(columns, axis=1).tolist())
     lines.append("")
     return "\n".join(lines).encode("utf-8")
 
