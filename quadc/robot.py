@@ -114,6 +114,33 @@ def _chain_poses(
     return pos, rot, world_axes
 
 
+@njit(cache=True)
+def _shank_rotations(quat: np.ndarray, joints: np.ndarray, axes: np.ndarray) -> np.ndarray:
+    """The shanks' world orientations (N, 4, 3, 3): :func:`_chain_poses`' rotations of the
+    shanks, by the same arithmetic, without the rest of the poses."""
+    n = quat.shape[0]
+    base = _quat_to_matrix(quat)
+    out = np.empty((n, 4, 3, 3))
+    parent = np.empty((3, 3))
+    child = np.empty((3, 3))
+    for s in range(n):
+        for leg in range(4):
+            parent[:, :] = base[s]
+            for j in range(3):
+                joint = 3 * leg + j
+                k = axes[joint]
+                c = math.cos(joints[s, joint])
+                sn = math.sin(joints[s, joint])
+                i, m = (k + 1) % 3, (k + 2) % 3
+                for r in range(3):
+                    child[r, k] = parent[r, k]
+                    child[r, i] = c * parent[r, i] + sn * parent[r, m]
+                    child[r, m] = c * parent[r, m] - sn * parent[r, i]
+                parent[:, :] = child
+            out[s, leg] = parent
+    return out
+
+
 def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """``np.cross`` of 3-vectors along the last axis, broadcast, with NumPy's own arithmetic
     (so the same bits) but without its axis handling, which dominates for small arrays."""
@@ -546,8 +573,7 @@ class Robot:
         """World orientation of each leg's shank (and foot) (N, 4, 3, 3)."""
         quat = np.ascontiguousarray(np.atleast_2d(quat_base_to_world), dtype=float)
         joints = np.ascontiguousarray(np.atleast_2d(joints), dtype=float)
-        _, rot, _ = _chain_poses(np.zeros((quat.shape[0], 3)), quat, joints, *self._chain)
-        return np.stack([rot[3 + 3 * i] for i in range(4)], axis=1)
+        return _shank_rotations(quat, joints, self._chain[2])
 
     def com(self, kin: Kinematics) -> np.ndarray:
         """Centre of mass (N, 3) of the whole robot [m], compiled (:func:`_com`)."""

@@ -235,8 +235,7 @@ def test_a_body_move_out_of_reach_says_which_leg():
 
 
 def test_the_compiled_shank_rotations_are_the_kinematics_bit_for_bit():
-    from quadc.gaits.motion import _shank_rotations
-    from quadc.robot import _chain_poses
+    from quadc.robot import _chain_poses, _shank_rotations
     from tests.tables import packaged_robot
 
     robot = packaged_robot()

@@ -29,6 +29,7 @@ from quadc.robot import (
     LEGS,
     Robot,
     _quat_to_matrix,
+    _shank_rotations,
     cross,
     pitch_quat,
     quat_to_matrix,
@@ -246,33 +247,6 @@ def _roll_over_kinks(
             feet[k, leg, 2] = feet[k - 1, leg, 2] + r * (w[0] * m1 - w[1] * m0)
             normal[leg] = _piece_normal(starts, normals, feet[k, leg, 0])
     return feet
-
-
-@njit(cache=True)
-def _shank_rotations(quat: np.ndarray, joints: np.ndarray, axes: np.ndarray) -> np.ndarray:
-    """The shanks' world orientations (N, 4, 3, 3): :func:`~quadc.robot._chain_poses`'
-    rotations of the shanks, by the same arithmetic, without the rest of the poses."""
-    n = quat.shape[0]
-    base = _quat_to_matrix(quat)
-    out = np.empty((n, 4, 3, 3))
-    parent = np.empty((3, 3))
-    child = np.empty((3, 3))
-    for s in range(n):
-        for leg in range(4):
-            parent[:, :] = base[s]
-            for j in range(3):
-                joint = 3 * leg + j
-                k = axes[joint]
-                c = math.cos(joints[s, joint])
-                sn = math.sin(joints[s, joint])
-                i, m = (k + 1) % 3, (k + 2) % 3
-                for r in range(3):
-                    child[r, k] = parent[r, k]
-                    child[r, i] = c * parent[r, i] + sn * parent[r, m]
-                    child[r, m] = c * parent[r, m] - sn * parent[r, i]
-                parent[:, :] = child
-            out[s, leg] = parent
-    return out
 
 
 @njit(cache=True)
