@@ -182,3 +182,38 @@ def test_sand_yields_to_a_shank_down_to_its_loaded_surface_not_further() -> None
     assert all(
         v.message.startswith(f"{v.leg}_SHANK penetrates terrain.1 (sand) by 8.") for v in found
     )
+
+
+def test_pair_gaps_measure_every_pair_as_pair_bounds_and_pair_distances_do_one_by_one() -> None:
+    """The planner's batched self-clearance (:func:`collision.pair_gaps`): for every kind of
+    pair the robot has (a cylinder against the body's box, against a wheel, a hip against a
+    shank), at joint sets that bring links near, into and far from each other, the numbers of
+    :func:`collision.pair_bounds` from no bound with the exact distance below the cutoff."""
+    from quadc.check.geometry import RobotGeometry
+
+    robot = packaged_robot()
+    geom = RobotGeometry(robot)
+    rng = np.random.default_rng(5)
+    n = 400
+    joints = rng.uniform(-np.pi, np.pi, (n, 12))
+    kin = robot.kinematics(np.zeros(3), np.array([0.0, 0.0, 0.0, 1.0]), joints)
+    pairs = [tuple(int(g) for g in p) for p in geom.self_pairs]
+    placed = dict(enumerate(geom.poses(kin)))
+    for cutoff in (0.001, 0.05):
+        batched = collision.pair_gaps(geom, pairs, placed, cutoff)
+        for p, (i, j) in enumerate(pairs):
+            alone = collision.pair_bounds(
+                geom, i, j, placed[i], placed[j], np.full(n, -np.inf), cutoff
+            )
+            near = np.flatnonzero(alone < cutoff)
+            alone[near] = collision.pair_distances(
+                geom,
+                np.full(near.size, i),
+                np.full(near.size, j),
+                placed[i].rows(near),
+                placed[j].rows(near),
+            )
+            assert np.array_equal(batched[p], alone), (i, j, cutoff)
+    kinds = {tuple(sorted((geom.shapes[i].kind, geom.shapes[j].kind))) for i, j in pairs}
+    assert {("box", "cylinder"), ("cylinder", "cylinder")} <= kinds
+    assert (batched < 0.0).any() and (batched > 0.05).any()  # into and far from each other

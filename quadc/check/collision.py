@@ -32,7 +32,7 @@ that it is a lower bound, at most :data:`CLEARANCE_CAP`.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from functools import cached_property
 
@@ -326,6 +326,41 @@ def pair_bounds(
         )
         bound[near] = np.maximum(bound[near], capsule - other.radius)
     return bound
+
+
+def pair_gaps(
+    geom: RobotGeometry,
+    pairs: Sequence[tuple[int, int]],
+    placed: Mapping[int, Placement],
+    cutoff: float,
+) -> np.ndarray:
+    """Distances (P, n) of the shape pairs ``pairs`` at their placements ``placed`` (by shape
+    index), as the checker measures them: :func:`pair_bounds` from no bound, and the exact
+    distance (:func:`pair_distances`) where those come within ``cutoff``, for all the pairs
+    in one call (the planner asks for four pairs a leg, hundreds of times).
+    """
+    n = next(iter(placed.values())).origin.shape[0] if placed else 0
+    out = np.empty((len(pairs), n))
+    for p, (i, j) in enumerate(pairs):
+        out[p] = pair_bounds(geom, i, j, placed[i], placed[j], np.full(n, -np.inf), cutoff)
+    which, rows = np.nonzero(out < cutoff)  # (pair, sample) within the cutoff
+    if rows.size:
+        first_shape = np.array([pairs[p][0] for p in which.tolist()], dtype=int)
+        second_shape = np.array([pairs[p][1] for p in which.tolist()], dtype=int)
+        out[which, rows] = pair_distances(
+            geom,
+            first_shape,
+            second_shape,
+            Placement(
+                np.stack([placed[g].rotation[r] for g, r in zip(first_shape, rows, strict=True)]),
+                np.stack([placed[g].origin[r] for g, r in zip(first_shape, rows, strict=True)]),
+            ),
+            Placement(
+                np.stack([placed[g].rotation[r] for g, r in zip(second_shape, rows, strict=True)]),
+                np.stack([placed[g].origin[r] for g, r in zip(second_shape, rows, strict=True)]),
+            ),
+        )
+    return out
 
 
 def pair_distances(

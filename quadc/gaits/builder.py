@@ -20,7 +20,7 @@ from functools import cached_property
 import numpy as np
 from numba import njit
 
-from quadc.check.collision import pair_bounds, pair_distances
+from quadc.check.collision import pair_gaps
 from quadc.check.geometry import RobotGeometry
 from quadc.check.kernels import _beyond_faces
 from quadc.exceptions import InfeasibleError, JointLimitError, UnreachableError
@@ -801,24 +801,12 @@ class GaitBuilder:
         bounds, and the exact distance where they come within SELF_CLEARANCE)."""
         kin, _ = self._kinematics(piece, sigma)
         geom, pairs = self._self_shapes
-        worst = np.inf
-        for leg in legs:
-            for i, j in pairs[leg]:
-                at_i, at_j = geom.poses(kin, (i, j))
-                gap = pair_bounds(
-                    geom, i, j, at_i, at_j, np.full(sigma.size, -np.inf), SELF_CLEARANCE
-                )
-                near = np.flatnonzero(gap < SELF_CLEARANCE)
-                if near.size:
-                    gap[near] = pair_distances(
-                        geom,
-                        np.full(near.size, i),
-                        np.full(near.size, j),
-                        at_i.rows(near),
-                        at_j.rows(near),
-                    )
-                worst = min(worst, float(gap.min()))
-        return worst
+        wanted = [pair for leg in legs for pair in pairs[leg]]
+        if not wanted:
+            return math.inf
+        shapes = sorted({g for pair in wanted for g in pair})
+        placed = dict(zip(shapes, geom.poses(kin, shapes), strict=True))
+        return float(pair_gaps(geom, wanted, placed, SELF_CLEARANCE).min())
 
     def body_terrain_clearance(self, piece: Piece, shift: float = 0.0) -> float:
         """Smallest gap between the body (its box and its wheels) and the terrain's top along a
