@@ -7,7 +7,9 @@ import multiprocessing
 import os
 import pickle
 import time
+from pathlib import Path
 
+import numpy as np
 import pytest
 
 from quadc.exceptions import TableError
@@ -154,6 +156,56 @@ def test_a_streams_result_comes_through_memory_or_the_pipe_and_leaves_nothing(
     assert not folder.exists() or list(folder.iterdir()) == []
     cancelled = Stream(_Collect())
     cancelled.cancel()
+    assert not folder.exists() or list(folder.iterdir()) == []
+
+
+class _Arrays:
+    """A Stream consumer whose result holds arrays, large and small, C- and F-ordered."""
+
+    def add(self, item: object) -> None:
+        pass
+
+    def finish(self) -> dict[str, np.ndarray]:
+        big = np.arange(3 * (1 << 15), dtype=float).reshape(-1, 3)
+        return {
+            "big": big,
+            "fortran": np.asfortranarray(big[:, ::-1]),
+            "small": np.arange(7, dtype=np.int8),
+            "flags": big[:, 0] > 5.0,
+            "labels": np.array(["walking", "stand"] * 5000, dtype=object),
+        }
+
+
+@pytest.mark.parametrize("memory", [True, False])
+def test_a_streams_arrays_arrive_equal_and_writable(memory, tmp_path, monkeypatch):
+    from quadc.io import background
+
+    folder = tmp_path / "shm"
+    if memory:
+        folder.mkdir()
+    monkeypatch.setattr(background, "_MEMORY_DIR", str(folder))
+    stream = Stream(_Arrays())
+    stream.add(0)
+    got = stream.result()
+    want = _Arrays().finish()
+    for name, value in want.items():
+        assert got[name].dtype == value.dtype and got[name].shape == value.shape, name
+        assert np.array_equal(got[name], value), name
+        assert got[name].flags.writeable and got[name].flags.aligned, name
+    assert got["fortran"].flags.f_contiguous
+    # Each large array has memory of its own: nothing of the frame (a mapping of the spill
+    # file) is kept, no descriptor of the file stays open, and one array's memory is freed
+    # when that array is, not when the last of them is.
+    base = got["big"]
+    while isinstance(base, np.ndarray):
+        base = base.base
+    assert isinstance(base, memoryview) and isinstance(base.obj, bytearray)
+    fds = Path("/proc/self/fd")
+    if fds.is_dir():
+        held = [os.readlink(fd) for fd in fds.iterdir() if fd.is_symlink()]
+        assert not [link for link in held if str(folder) in link]
+    got["big"][0, 0] = -1.0
+    assert got["big"][0, 0] == -1.0 and got["fortran"][0, 2] == 0.0
     assert not folder.exists() or list(folder.iterdir()) == []
 
 

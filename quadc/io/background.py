@@ -13,11 +13,13 @@ from __future__ import annotations
 
 import contextlib
 import io
+import mmap
 import multiprocessing
 import os
 import pickle
 import queue
 import signal
+import struct
 import tempfile
 import threading
 from collections.abc import Callable
@@ -115,8 +117,10 @@ class _Consumer(Protocol):
 class _ByItem(pickle.Pickler):
     """Pickles the items a :class:`Stream` sent by their number: the parent has them."""
 
-    def __init__(self, file: io.BytesIO, numbers: dict[int, int]) -> None:
-        super().__init__(file, pickle.HIGHEST_PROTOCOL)
+    def __init__(
+        self, file: io.BytesIO, numbers: dict[int, int], buffer_callback: Any = None
+    ) -> None:
+        super().__init__(file, pickle.HIGHEST_PROTOCOL, buffer_callback=buffer_callback)
         self._numbers = numbers
 
     def persistent_id(self, obj: Any) -> int | None:
@@ -124,12 +128,59 @@ class _ByItem(pickle.Pickler):
 
 
 class _ToItem(pickle.Unpickler):
-    def __init__(self, file: io.BytesIO, items: list[Any]) -> None:
-        super().__init__(file)
+    def __init__(self, file: io.BytesIO, items: list[Any], buffers: Any = None) -> None:
+        super().__init__(file, buffers=buffers)
         self._items = items
 
     def persistent_load(self, pid: Any) -> Any:
         return self._items[pid]
+
+
+#: Arrays in a :class:`Stream`'s result at least this large [bytes] travel as they lie in
+#: memory, beside the pickle (protocol 5's out-of-band buffers), not copied into it.
+_OUT_OF_BAND_BYTES = 1 << 16
+_HEADER = struct.Struct("<QQ")  # the pickle's length, the number of buffers
+_SIZE = struct.Struct("<Q")
+
+
+def _frame(value: Any, numbers: dict[int, int]) -> list[memoryview | bytes]:
+    """A Stream's result as the parts of one frame, to be written one after another: a
+    header, the pickle (the items by their number, small arrays in it) and each large
+    array's bytes, the arrays themselves rather than copies."""
+    buffers: list[memoryview] = []
+
+    def out_of_band(buffer: pickle.PickleBuffer) -> bool:
+        raw = buffer.raw()
+        if raw.nbytes < _OUT_OF_BAND_BYTES:
+            return True  # in the pickle
+        buffers.append(raw)
+        return False
+
+    data = io.BytesIO()
+    _ByItem(data, numbers, out_of_band).dump(value)
+    return [
+        _HEADER.pack(data.tell(), len(buffers)),
+        b"".join(_SIZE.pack(b.nbytes) for b in buffers),
+        data.getbuffer(),
+        *buffers,
+    ]
+
+
+def _unframe(frame: memoryview) -> tuple[bytes, list[bytearray]]:
+    """A frame's pickle and its large arrays' bytes (:func:`_frame`), each copied out of it:
+    the frame (a mapping of the spill file) is let go at once, and each array has memory of
+    its own, freed when that array is (the checks' quantities soon, the table's later)."""
+    length, count = _HEADER.unpack_from(frame)
+    at = _HEADER.size
+    sizes = [_SIZE.unpack_from(frame, at + k * _SIZE.size)[0] for k in range(count)]
+    at += count * _SIZE.size
+    data = bytes(frame[at : at + length])
+    at += length
+    buffers = []
+    for size in sizes:
+        buffers.append(bytearray(frame[at : at + size]))
+        at += size
+    return data, buffers
 
 
 def _stream(
@@ -158,23 +209,23 @@ def _stream(
         return
     except Exception as err:  # handed to the parent, which raises it
         ok, value = False, _portable(err)
-    buffer = io.BytesIO()
+    numbers = {id(item): k for k, item in enumerate(items)}
     try:
-        _ByItem(buffer, {id(item): k for k, item in enumerate(items)}).dump((ok, value))
+        parts = _frame((ok, value), numbers)
     except Exception as err:
-        buffer = io.BytesIO()
-        _ByItem(buffer, {}).dump((False, _portable(err)))
+        parts = _frame((False, _portable(err)), {})
     if spill is not None:
         try:
             with open(spill, "wb") as file:
-                file.write(buffer.getbuffer())
+                for part in parts:
+                    file.write(part)
             send.send(True)
             send.close()
             return
         except OSError:  # no room there: through the pipe
             pass
     send.send(False)
-    send.send_bytes(buffer.getvalue())
+    send.send_bytes(b"".join(parts))
     send.close()
 
 
@@ -277,10 +328,15 @@ class Stream:
                 spilled = self._receive.recv()
                 if spilled:
                     assert self._spill is not None
-                    with open(self._spill, "rb") as file:
-                        data = file.read()
+                    # Mapped, and each part copied once from the file's pages to where it
+                    # stays: no unpickling of 60 MB of array bytes into a copy of a copy.
+                    with (
+                        open(self._spill, "rb") as file,
+                        mmap.mmap(file.fileno(), 0, access=mmap.ACCESS_READ) as mapped,
+                    ):
+                        data, buffers = _unframe(memoryview(mapped))
                 else:
-                    data = self._receive.recv_bytes()
+                    data, buffers = _unframe(memoryview(self._receive.recv_bytes()))
             except EOFError:
                 raise RuntimeError(_ended_without_result(self._process)) from None
         except BaseException:
@@ -289,7 +345,7 @@ class Stream:
         self._receive.close()
         self._process.join()
         self._remove_spill()
-        ok, value = _ToItem(io.BytesIO(data), self._items).load()
+        ok, value = _ToItem(io.BytesIO(data), self._items, buffers).load()
         if not ok:
             raise value
         return value
