@@ -153,7 +153,8 @@ def test_bulk_writer_writes_the_bytes_of_mcaps_writer(chunk_size: int) -> None:
         enable_crcs=True,
     )
     writer.start(profile="ros2", library="lib")
-    bulk = McapFile(profile="ros2", library="lib", chunk_size=chunk_size)
+    # mcap's writer compresses at zstandard's default level (3); quadc's files at ZSTD_LEVEL.
+    bulk = McapFile(profile="ros2", library="lib", chunk_size=chunk_size, zstd_level=3)
     for name, text in schemas:
         assert writer.register_schema(name, "ros2msg", text) == bulk.schema(name, "ros2msg", text)
     for topic, schema, metadata in channels:

@@ -7,7 +7,8 @@ exactly what ``Writer`` writes with the settings quadc uses — zstd chunks of a
 ``chunk_size`` bytes (a chunk closes after the message that takes it past the size), every
 index, schemas and channels repeated in the summary, statistics, summary offsets and summary
 CRCs, no data-section CRC — and it writes those other records with the library's own record
-classes. ``tests/test_mcap.py`` holds it to ``Writer``'s bytes.
+classes. ``tests/test_io_mcap.py`` holds it to ``Writer``'s bytes, at ``Writer``'s zstd level;
+quadc's own files compress at :data:`ZSTD_LEVEL`.
 """
 
 from __future__ import annotations
@@ -37,6 +38,9 @@ from mcap.writer import MCAP0_MAGIC
 
 #: Writer's default chunk size [bytes].
 CHUNK_SIZE = 1024 * 1024
+#: zstd level of the chunks: on course's 87 chunks (100 MB) level 1 takes 0.15 s where the
+#: library's default, 3, takes 0.23 s, and its file is no larger (14.4 MB of chunks, 14.5).
+ZSTD_LEVEL = 1
 # A message record's opcode and length, then channel id, sequence, log and publish time.
 _HEAD = np.dtype(
     [
@@ -80,8 +84,15 @@ class McapFile:
     Call :meth:`schema` and :meth:`channel` before any message, and :meth:`finish` last.
     """
 
-    def __init__(self, profile: str, library: str, chunk_size: int = CHUNK_SIZE) -> None:
+    def __init__(
+        self,
+        profile: str,
+        library: str,
+        chunk_size: int = CHUNK_SIZE,
+        zstd_level: int = ZSTD_LEVEL,
+    ) -> None:
         self._out = bytearray(MCAP0_MAGIC)
+        self._zstd = zstandard.ZstdCompressor(level=zstd_level)
         self._out += self._records(Header(profile, library))
         self._chunk_size = chunk_size
         self._chunk = _Chunk()
@@ -206,7 +217,7 @@ class McapFile:
             return
         self._chunk_count += 1
         data = b"".join(chunk.parts)
-        compressed = zstandard.compress(data)
+        compressed = self._zstd.compress(data)
         record = self._records(
             Chunk(
                 compression="zstd",
@@ -278,4 +289,4 @@ class McapFile:
         return bytes(self._out)
 
 
-__all__ = ["CHUNK_SIZE", "McapFile"]
+__all__ = ["CHUNK_SIZE", "ZSTD_LEVEL", "McapFile"]
