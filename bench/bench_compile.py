@@ -2,13 +2,16 @@
 """How fast quadc compiles each reference mission, against the motion it plans. Prints; asserts
 nothing (speed is reported, never asserted in a test).
 
-python bench/bench_compile.py [missions/NAME.yaml ...]
+python bench/bench_compile.py [missions/NAME.yaml ...] [--repeat N] [--profile]
 
 For each mission: the wall time of ``compile_mission`` (plan, IK, time law, checks;
 ``--profile`` breaks it down), the planned motion's duration, and their ratio — how many
 seconds of motion one second of compiling produces; the same for the whole process, ``quadc
 compile MISSION -o DIR`` run in a fresh interpreter (imports, the check and writing the CSV
-and the MCAP included: the issue's figure); and the motion's duration against three
+and the MCAP included: the issue's figure), ``--repeat`` times: its median (``shell``, the
+ratio's), its least (``least``) and the median CPU time of the process and its children
+(``cpu``: both cores' work, which says what a change saved when the machine's speed drifts);
+and the motion's duration against three
 lower bounds of it: the pure joint-speed bound (Σ over samples of max_j |Δq_j| / v_max, which
 ignores acceleration); the rest-to-rest bound (each piece of a static gait starts and ends at
 rest; per piece, the slowest coordinate's bang-bang time over its travel at the speed and
@@ -26,6 +29,7 @@ from __future__ import annotations
 
 import cProfile
 import pstats
+import resource
 import subprocess
 import sys
 import tempfile
@@ -74,27 +78,44 @@ def rest_to_rest_bound(result: Compiled) -> float:
     return total
 
 
-def shell_seconds(path: Path) -> float:
-    """Wall time of ``quadc compile`` in a fresh interpreter, from start to exit [s]."""
-    with tempfile.TemporaryDirectory() as out:
-        start = time.perf_counter()
-        subprocess.run(
-            [sys.executable, "-m", "quadc", "compile", str(path), "-o", out],
-            check=True,
-            capture_output=True,
-        )
-        return time.perf_counter() - start
+def shell_seconds(path: Path, repeat: int = 1) -> tuple[float, float, float]:
+    """``quadc compile`` in a fresh interpreter, ``repeat`` times: the median and the least
+    wall time from start to exit, and the median CPU time of it and its children (user and
+    system, on both cores) [s]. The machine's speed drifts by tens of percent from minute to
+    minute; the CPU time drifts with it, but says how much work there was."""
+    walls, cpus = [], []
+    for _ in range(repeat):
+        with tempfile.TemporaryDirectory() as out:
+            before = resource.getrusage(resource.RUSAGE_CHILDREN)
+            start = time.perf_counter()
+            subprocess.run(
+                [sys.executable, "-m", "quadc", "compile", str(path), "-o", out],
+                check=True,
+                capture_output=True,
+            )
+            walls.append(time.perf_counter() - start)
+            after = resource.getrusage(resource.RUSAGE_CHILDREN)
+            cpus.append(after.ru_utime - before.ru_utime + after.ru_stime - before.ru_stime)
+    return float(np.median(walls)), min(walls), float(np.median(cpus))
 
 
 def main(argv: list[str]) -> None:
     profile = "--profile" in argv
-    paths = [Path(a) for a in argv if not a.startswith("--")] or sorted(
+    repeat, rest = 3, []
+    words = iter(argv)
+    for word in words:
+        if word.startswith("--repeat"):
+            repeat = max(1, int(word.split("=", 1)[1] if "=" in word else next(words)))
+        else:
+            rest.append(word)
+    paths = [Path(a) for a in rest if not a.startswith("--")] or sorted(
         (ROOT / "missions").glob("*.yaml")
     )
     compile_mission(paths[0])  # warm imports and caches outside the timing
     total_motion = total_wall = total_shell = 0.0
     print(
-        f"{'mission':<16} {'compile [s]':>11} {'shell [s]':>9} {'motion [s]':>10} "
+        f"{'mission':<16} {'compile [s]':>11} {'shell [s]':>9} {'least':>6} {'cpu [s]':>7} "
+        f"{'motion [s]':>10} "
         f"{'motion/compile':>14} {'motion/shell':>12} {'/speed bound':>12} {'/rest-to-rest':>13} "
         f"{'optimal/bound':>13} {'/optimal':>8} {'blended/bound':>13}"
     )
@@ -107,7 +128,7 @@ def main(argv: list[str]) -> None:
         if profiler:
             profiler.disable()
         wall = time.perf_counter() - start
-        shell = shell_seconds(path)
+        shell, least, cpu = shell_seconds(path, repeat)
         motion = result.trajectory.duration
         total_motion += motion
         total_wall += wall
@@ -119,14 +140,16 @@ def main(argv: list[str]) -> None:
         blended = timing.optimal_duration(result.robot, pieces, accel, blended=True)
         bound = result.samples.bound
         print(
-            f"{path.stem:<16} {wall:>11.1f} {shell:>9.1f} {motion:>10.1f} "
+            f"{path.stem:<16} {wall:>11.1f} {shell:>9.1f} {least:>6.1f} {cpu:>7.1f} "
+            f"{motion:>10.1f} "
             f"{motion / wall:>13.1f}x {motion / shell:>11.1f}x {speed:>11.2f}x {rest:>12.2f}x "
             f"{optimal / bound:>12.2f}x {motion / optimal:>7.2f}x {blended / bound:>12.2f}x"
         )
         if profiler:
             pstats.Stats(profiler).sort_stats("cumulative").print_stats(25)
     print(
-        f"{'all':<16} {total_wall:>11.1f} {total_shell:>9.1f} {total_motion:>10.1f} "
+        f"{'all':<16} {total_wall:>11.1f} {total_shell:>9.1f} {'':>6} {'':>7} "
+        f"{total_motion:>10.1f} "
         f"{total_motion / total_wall:>13.1f}x {total_motion / total_shell:>11.1f}x"
     )
 
