@@ -78,6 +78,27 @@ def test_a_mission_beyond_reach_exits_1_naming_the_segment_and_writes_nothing(tm
     assert not out.exists()
 
 
+def test_no_room_to_lie_down_before_stones_is_refused_naming_the_case(tmp_path):
+    """Half a metre of ground between a gap and a stones case is less than the lying body:
+    its front wheels would come down on stones the planner cannot see, and the table would
+    fail its check (a wheel in a stone while the body is lowered). The compiler says so,
+    naming the case, and writes nothing."""
+    packed = tmp_path / "packed.yaml"
+    packed.write_text(
+        "schema_version: 1\nterrain:\n  - {type: flat, length: 1.2}\n"
+        "  - {type: slope, length: 1.5, angle_deg: 4.47}\n  - {type: flat, length: 0.3}\n"
+        "  - {type: gap, width: 0.188}\n  - {type: flat, length: 0.5}\n"
+        "  - {type: stones, length: 0.984, height: 0.08, stone_size: 0.022, seed: 620}\n"
+        "  - {type: flat, length: 1.5}\n"
+    )
+    out = tmp_path / "out"
+    result = _run("compile", str(packed), "-o", str(out))
+    assert result.exit_code == 1, result.output
+    assert "no room to lie down on the wheels before terrain.5 (stones)" in result.output
+    assert "fails its check" not in result.output
+    assert not out.exists()
+
+
 def test_a_table_failing_its_check_is_not_written_and_its_encoding_stops(tmp_path, monkeypatch):
     import dataclasses
     import multiprocessing

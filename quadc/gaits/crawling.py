@@ -26,7 +26,7 @@ import numpy as np
 
 from quadc.gaits.builder import GaitBuilder, GaitError
 from quadc.gaits.climbing import EDGE_MARGIN, choose_foothold
-from quadc.gaits.transitions import feet_in_the_air, resting_pose, resting_poses
+from quadc.gaits.transitions import feet_in_the_air, resting_pose, resting_poses, wheel_x
 from quadc.mission import Stones
 from quadc.robot import LEGS
 
@@ -111,8 +111,8 @@ def _wheel_intrusion(b: GaitBuilder, x: np.ndarray) -> np.ndarray:
         return worst
     _z, pitch = resting_poses(b, x[near])
     deepest = np.zeros(pitch.shape)
-    for wx, _wy, wz in wheels:
-        centre = x[near] + wx * np.cos(pitch) + wz * np.sin(pitch)
+    for k in range(wheels.shape[0]):
+        centre = wheel_x(b, k, x[near], pitch)
         for lo, hi in zones:
             inside = (lo < centre) & (centre < hi)
             deepest = np.where(

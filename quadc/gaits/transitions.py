@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import functools
 import math
+from typing import Any
 
 import numpy as np
 
@@ -35,6 +36,7 @@ from quadc.gaits.builder import FREE_FOOT_CLEARANCE, GaitBuilder, GaitError
 from quadc.gaits.climbing import EDGE_MARGIN
 from quadc.gaits.motion import FeetMove, JointMove, Piece, Stance
 from quadc.ik import Knee, check_leg_limits, knee_flip, leg_ik
+from quadc.mission import Stones
 from quadc.robot import LEGS, quat_to_matrix
 
 #: The order legs move in static gaits and switches: each hind leg before the front leg of
@@ -352,6 +354,7 @@ def to_sprawling(
     x = float(b.stance.base[0])
     _step_feet(b, _spread(b, x, where), where, Configuration.OUTWARD.value)
     rest_z, rest_pitch = resting_pose(b, x, where)
+    _refuse_wheels_on_stones(b, x, rest_pitch, where)
     b.move_body(
         np.array([x, 0.0, rest_z]),
         rest_pitch,
@@ -377,6 +380,34 @@ def to_sprawling(
             want = min(want, short) if geo.end > 0 else max(want, short)
         targets[leg] = b.safe_foot(leg, want, where)
     b.add(feet_in_the_air(b, targets, where, gait="transition"), where)
+
+
+def _refuse_wheels_on_stones(b: GaitBuilder, x: float, pitch: float, where: str) -> None:
+    """Raise GaitError where the body, lying down on its wheels at x (pitched ``pitch``),
+    would bring a wheel down on a stones case.
+
+    The planner cannot see the stones (DESIGN §3): it lowers the wheels to the case floor,
+    and a wheel meets a stone up to ``stone_size`` early, while the body is still being
+    lowered — a collision the checker finds, since the body may touch the terrain only once
+    it rests. That happens where the ground between the last edge and the case is shorter
+    than the lying body (obstacles packed closer than the property test's courses).
+    """
+    r = b.robot.wheel_radius
+    for placed in b.terrain.placed:
+        if not isinstance(placed.segment, Stones):
+            continue
+        for k in range(4):
+            centre = float(wheel_x(b, k, x, pitch))
+            into = min(centre + r, placed.x1) - max(centre - r, placed.x0)
+            if into > 0.0:
+                seg = placed.segment
+                raise GaitError(
+                    where,
+                    f"there is no room to lie down on the wheels before terrain.{seg.index} "
+                    f"({seg.type}): a wheel would come down {into:.3f} m onto the case, on "
+                    "stones the planner cannot see; the ground before the case is shorter "
+                    "than the lying body",
+                )
 
 
 def from_sprawling(b: GaitBuilder, where: str) -> None:
@@ -470,6 +501,14 @@ def _through_the_air(
     raise GaitError(where, "the feet cannot move through the air clear of the terrain")
 
 
+def wheel_x(b: GaitBuilder, k: int, x: Any, pitch: Any) -> Any:
+    """Where wheel k's centre is along x [m] with the body's centre at ``x`` pitched by
+    ``pitch`` [rad] (scalars or arrays alike): its offset in the base turned in the x–z
+    plane."""
+    wx, wz = b.robot.wheel_in_base[k, 0], b.robot.wheel_in_base[k, 2]
+    return x + wx * np.cos(pitch) + wz * np.sin(pitch)
+
+
 def _wheel_support(b: GaitBuilder, centre_x: np.ndarray) -> np.ndarray:
     """Heights (N,) of the lowest points of wheel rims resting over ``centre_x`` (N,) [m].
 
@@ -499,8 +538,7 @@ def resting_poses(b: GaitBuilder, x: np.ndarray) -> tuple[np.ndarray, np.ndarray
 
     def supports(pitch: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         def at(k: int) -> np.ndarray:
-            wx, wz = wheels[k, 0], wheels[k, 2]
-            return _wheel_support(b, x + wx * np.cos(pitch) + wz * np.sin(pitch))
+            return _wheel_support(b, wheel_x(b, k, x, pitch))
 
         return at(front), at(hind)
 
@@ -552,4 +590,5 @@ __all__ = [
     "switch_configuration",
     "switch_knees",
     "to_sprawling",
+    "wheel_x",
 ]
