@@ -1,6 +1,6 @@
 """``python -m quadc``: the command line, as the ``quadc`` script."""
 
-from quadc.cli import main
+from quadc.cli import run
 
 if __name__ == "__main__":
-    main(prog_name="quadc")
+    run()

@@ -669,5 +669,42 @@ def report_command(table: str, mission_file: str, out_dir: str, overwrite: bool)
     out.print(escape(f"{table}: {verdict}; report {paths[-1]}"))
 
 
+def run() -> None:
+    """The ``quadc`` script (and ``python -m quadc``): the command, then at once the exit.
+
+    A compile leaves the interpreter half a gigabyte of objects (pieces, tables, compiled
+    kernels); freeing them one by one as Python shuts down took 0.33 s of the user's wait on
+    course and does nothing that the process's end does not. So once the command is done,
+    its files written and closed, what Python's exit does that matters still runs (the
+    atexit handlers: multiprocessing's, which stops any background process an error left
+    behind, matplotlib's removal of its temporary folder, coverage's data; then the wait
+    for other threads) and the output is flushed; then the process ends without the
+    teardown, with the command's exit code.
+    """
+    import atexit
+    import os
+    import threading
+
+    try:
+        main(prog_name="quadc")
+        code: object = 0
+    except SystemExit as done:
+        code = done.code
+    if code is None:
+        code = 0
+    elif not isinstance(code, int):
+        click.echo(str(code), err=True)  # as Python prints a non-integer exit code
+        code = 1
+    atexit._run_exitfuncs()
+    getattr(threading, "_shutdown", lambda: None)()
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            if stream is not None:
+                stream.flush()
+        except (OSError, ValueError):  # a closed or full output: Python's exit says 120
+            code = code or 120
+    os._exit(code if 0 <= code <= 255 else 1)
+
+
 if __name__ == "__main__":  # pragma: no cover
-    main()
+    run()

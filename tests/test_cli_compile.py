@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
 from pathlib import Path
 
 from click.testing import CliRunner
@@ -117,3 +120,75 @@ def test_a_table_failing_its_check_is_not_written_and_its_encoding_stops(tmp_pat
     assert "nothing was written" in result.output and "stability" in result.output
     assert not (tmp_path / "out").exists()
     assert multiprocessing.active_children() == []
+
+
+def _user_env() -> dict[str, str]:
+    """This environment, with output buffered as a user's pipe buffers it (this machine sets
+    PYTHONUNBUFFERED)."""
+    return {k: v for k, v in os.environ.items() if k != "PYTHONUNBUFFERED"}
+
+
+def _script(*args: str, cwd: Path) -> subprocess.CompletedProcess[str]:
+    """``python -m quadc ...`` in a fresh interpreter: the script's own exit (:func:`run`)."""
+    return subprocess.run(
+        [sys.executable, "-m", "quadc", *args],
+        capture_output=True,
+        text=True,
+        cwd=cwd,
+        env=_user_env(),
+        check=False,
+        timeout=300,
+    )
+
+
+def test_the_script_ends_with_its_output_and_files_complete(tmp_path):
+    done = _script("compile", GAP, "-o", "out", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    # The output is all there although the process ends without Python's teardown: the
+    # summary's last line on stdout, the files named on stderr.
+    last = done.stdout.strip().splitlines()[-1]
+    assert last.startswith("duration ") and "worst torque" in last
+    assert "wrote out/gap.csv" in done.stderr and "wrote out/gap.mcap" in done.stderr
+    csv, mcap = tmp_path / "out" / "gap.csv", tmp_path / "out" / "gap.mcap"
+    assert read_csv(csv) == read_mcap(mcap)
+    assert csv.read_bytes().endswith(b"\n")
+    again = _script("compile", GAP, "-o", "out", cwd=tmp_path)  # refused: exit 2, nothing lost
+    assert again.returncode == 2 and "--overwrite" in again.stderr
+    assert read_csv(csv) == read_mcap(mcap)
+    missing = _script("compile", "nowhere.yaml", cwd=tmp_path)
+    assert missing.returncode == 2 and "nowhere.yaml" in missing.stderr
+    version = _script("--version", cwd=tmp_path)
+    assert version.returncode == 0 and version.stdout.startswith("quadc")
+
+
+def test_the_script_keeps_its_exit_code_with_its_output_closed(tmp_path):
+    """Started with stdout closed (``quadc ... >&-``, a detached job), Python has no
+    sys.stdout, which the exit's flush must pass over, not fail on."""
+    for args, code in (("--version", 0), ("compile nowhere.yaml", 2)):
+        done = subprocess.run(
+            ["/bin/sh", "-c", f'exec "{sys.executable}" -m quadc {args} >&-'],
+            stderr=subprocess.PIPE,
+            text=True,
+            cwd=tmp_path,
+            env=_user_env(),
+            check=False,
+            timeout=300,
+        )
+        assert done.returncode == code, done.stderr
+        assert "Traceback" not in done.stderr
+
+
+def test_the_script_still_runs_the_atexit_handlers(tmp_path):
+    """What libraries leave to Python's exit (matplotlib removes its temporary folder,
+    coverage saves its data) still happens, though the teardown of objects does not."""
+    mark = tmp_path / "ran"
+    code = (
+        "import atexit, pathlib; "
+        f"atexit.register(pathlib.Path({str(mark)!r}).write_text, 'yes'); "
+        "from quadc.cli import run; run()"
+    )
+    done = subprocess.run(
+        [sys.executable, "-c", code, "--version"], capture_output=True, text=True, check=False
+    )
+    assert done.returncode == 0, done.stderr
+    assert mark.read_text() == "yes"
