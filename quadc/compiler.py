@@ -260,6 +260,7 @@ class TimeLaw:
     ) -> None:
         self.robot = robot
         self.terrain = terrain
+        self.mission = mission
         self.limits = mission.limits
         self.rate_hz = rate_hz
         self.meta = _meta(mission, robot, rate_hz)
@@ -267,8 +268,29 @@ class TimeLaw:
         self.timed: list[TimedPiece] = []
         self.points: dict[tuple[int, bytes], tuple[TimedPiece, PathPoints]] = {}
         self._pending: list[tuple[Piece, PathPoints, np.ndarray, np.ndarray]] = []
-        #: Per piece (by id): its rows as sampled between two others, and their quantities.
-        self._parts: dict[int, tuple[PathPoints, np.ndarray, np.ndarray, dict[str, Any]]] = {}
+        #: Per piece (by id): its rows as sampled between two others, and where their
+        #: quantities are: the batch (its number in ``_batches``) and its rows in it.
+        self._parts: dict[int, tuple[PathPoints, np.ndarray, np.ndarray, int, slice]] = {}
+        self._batches: list[dict[str, Any]] = []
+
+    def warm(self) -> None:
+        """Load what timing and checking the pieces compiles (the kernels from their cache)
+        on the rest at the mission's start: in a :class:`~quadc.io.background.Stream`'s
+        child, which calls it as it starts, while the planner plans (see
+        :func:`compile_mission`)."""
+        if not self.checks:
+            return
+        stance = initial_stance(self.robot, self.terrain, self.mission)
+        joints = stance.solve(self.robot)
+        rest = PathPoints(
+            np.array([stance.base]),
+            np.array([stance.pitch]),
+            np.array([joints]),
+            stance.contacts[None],
+            np.array([stance.body_contact]),
+        )
+        label = np.array([stance.configuration], dtype=object)
+        self._quantities([(rest, label, np.array(["stand"], dtype=object))])
 
     def add(self, piece: Piece) -> None:
         slope = _slope_under(self.terrain, piece)
@@ -321,12 +343,11 @@ class TimeLaw:
     def _check_pending(self) -> None:
         if not self._pending:
             return
-        values = self._quantities([(p, c, g) for _, p, c, g in self._pending])
-        start = 0
+        self._batches.append(self._quantities([(p, c, g) for _, p, c, g in self._pending]))
+        batch, start = len(self._batches) - 1, 0
         for piece, points, configuration, gait in self._pending:
             rows = slice(start, start + points.joints.shape[0])
-            part = {name: take_rows(value, rows) for name, value in values.items()}
-            self._parts[id(piece)] = points, configuration, gait, part
+            self._parts[id(piece)] = points, configuration, gait, batch, rows
             start = rows.stop
         self._pending = []
 
@@ -338,7 +359,9 @@ class TimeLaw:
         if not self.checks:
             return samples, {}
         self._check_pending()
-        parts = []
+        # Each piece's quantities: the rows of its batch (a run of pieces that lie in the
+        # table as in their batch takes its rows at once), or computed again.
+        parts: list[dict[str, Any] | tuple[int, slice]] = []
         for timed, rows in zip(samples.pieces, samples.piece_rows(), strict=True):
             mine = PathPoints(
                 samples.base[rows],
@@ -351,21 +374,32 @@ class TimeLaw:
             if known is not None and _same_rows(
                 known, mine, samples.configuration[rows], samples.gait[rows]
             ):
-                parts.append(known[3])
+                batch, there = known[3], known[4]
+                last = parts[-1] if parts else None
+                if isinstance(last, tuple) and last[0] == batch and last[1].stop == there.start:
+                    parts[-1] = batch, slice(last[1].start, there.stop)
+                else:
+                    parts.append((batch, there))
             else:  # the first or last piece, or timed again
                 parts.append(
                     self._quantities([(mine, samples.configuration[rows], samples.gait[rows])])
                 )
-        return samples, {name: join_rows([p[name] for p in parts]) for name in parts[0]}
+        values = [
+            {name: take_rows(v, p[1]) for name, v in self._batches[p[0]].items()}
+            if isinstance(p, tuple)
+            else p
+            for p in parts
+        ]
+        return samples, {name: join_rows([v[name] for v in values]) for name in values[0]}
 
 
 def _same_rows(
-    known: tuple[PathPoints, np.ndarray, np.ndarray, dict[str, Any]],
+    known: tuple[PathPoints, np.ndarray, np.ndarray, int, slice],
     rows: PathPoints,
     configuration: np.ndarray,
     gait: np.ndarray,
 ) -> bool:
-    points, known_configuration, known_gait, _ = known
+    points, known_configuration, known_gait = known[:3]
     return (
         all(
             np.array_equal(getattr(points, name), getattr(rows, name))
@@ -437,27 +471,32 @@ def compile_mission(
         mission = load_mission(mission)
     robot = robot or Robot(mission.robot)
     terrain = Terrain.from_mission(mission)
-    check_capability(mission, terrain, robot)
-    plan = make_plan(mission, terrain, robot)
     rate = rate_hz or mission.rate_hz
 
-    def build(early_backward: bool) -> tuple[GaitBuilder, Stream]:
-        law = Stream(TimeLaw(robot, terrain, mission, rate, checks=fork), fork=fork)
-        try:
-            return build_pieces(mission, terrain, robot, plan, early_backward, law.add), law
-        except BaseException:
-            law.cancel()
-            raise
+    def time_law() -> Stream:
+        return Stream(TimeLaw(robot, terrain, mission, rate, checks=fork), fork=fork)
 
+    # The time law's process starts before the plan is made: it loads what it compiles
+    # (TimeLaw.warm) meanwhile, on the other core.
+    law = time_law()
     try:
-        builder, law = build(True)
-    except GaitError as err:
-        # The knees turned backward early change where the feet come to the next obstacle;
-        # at the edge of reach (steep stairs after a doorsill) only the other way may fit.
+        check_capability(mission, terrain, robot)
+        plan = make_plan(mission, terrain, robot)
         try:
-            builder, law = build(False)
-        except GaitError:
-            raise err from None
+            builder = build_pieces(mission, terrain, robot, plan, True, law.add)
+        except GaitError as err:
+            # The knees turned backward early change where the feet come to the next
+            # obstacle; at the edge of reach (steep stairs after a doorsill) only the other
+            # way may fit.
+            law.cancel()
+            law = time_law()
+            try:
+                builder = build_pieces(mission, terrain, robot, plan, False, law.add)
+            except GaitError:
+                raise err from None
+    except BaseException:
+        law.cancel()
+        raise
     try:
         samples, given = law.result()
     finally:

@@ -79,6 +79,10 @@ def test_a_mission_beyond_reach_exits_1_naming_the_segment_and_writes_nothing(tm
     assert "high.yaml:4" in result.output and "terrain.1 (doorsill)" in result.output
     assert "height" in result.output
     assert not out.exists()
+    # The time law's process, started before the capability is checked, is stopped.
+    import multiprocessing
+
+    assert multiprocessing.active_children() == []
 
 
 def test_no_room_to_lie_down_before_stones_is_refused_naming_the_case(tmp_path):

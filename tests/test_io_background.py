@@ -122,6 +122,33 @@ def test_a_stream_returns_the_parents_own_items(fork):
     assert all(got is item for (got, _), item in zip(pairs, items, strict=True))
 
 
+class _Warmed(_Collect):
+    """A consumer with a warm-up: it records that it ran (or fails, with ``fail``)."""
+
+    def __init__(self, fail: bool = False) -> None:
+        super().__init__()
+        self.fail = fail
+        self.warmed_in: int | None = None
+
+    def warm(self) -> None:
+        if self.fail:
+            raise TableError("t.csv", "the warm-up fails")
+        self.warmed_in = os.getpid()
+
+    def finish(self) -> tuple[int, list[tuple[object, int]], bytes]:
+        return self.warmed_in or 0, [(item, k) for k, item in enumerate(self.items)], b""
+
+
+@pytest.mark.parametrize("fail", [False, True])
+def test_a_streams_child_warms_up_before_the_items_and_a_failed_warm_up_changes_nothing(fail):
+    stream = Stream(_Warmed(fail))
+    for k in range(5):
+        stream.add(k)
+    warmed_in, pairs, _ = stream.result()
+    assert [item for item, _ in pairs] == list(range(5))
+    assert (warmed_in == 0) if fail else (warmed_in not in (0, os.getpid()))
+
+
 def test_a_streams_error_is_raised_here_as_itself():
     stream = Stream(_Collect(fail_at=3))
     for k in range(10):

@@ -198,6 +198,10 @@ def _stream(
         end.close()
     items: list[Any] = []
     try:
+        warm = getattr(consumer, "warm", None)
+        if warm is not None:  # before the first item comes; if it fails, the items will
+            with contextlib.suppress(Exception):
+                warm()
         while True:
             message = pickle.loads(receive.recv_bytes())
             if isinstance(message, _End):
