@@ -24,9 +24,9 @@ import math
 import weakref
 
 import numpy as np
-from numba import njit
 
 from quadc.exceptions import JointLimitError, UnreachableError
+from quadc.jit import njit
 from quadc.robot import LEGS, Leg, Robot
 
 # Reach is tested with this slack so that a target computed by FK of a legal posture

@@ -24,9 +24,9 @@ from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
-from numba import njit
 
 from quadc.exceptions import RobotModelError
+from quadc.jit import njit
 
 LEGS: tuple[str, ...] = ("LF", "RF", "LH", "RH")
 JOINT_KINDS: tuple[str, ...] = ("HAA", "HFE", "KFE")

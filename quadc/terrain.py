@@ -33,8 +33,8 @@ from functools import cached_property
 from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
-from numba import njit
 
+from quadc.jit import njit
 from quadc.mission import Doorsill, Flat, Gap, Sand, Segment, Slope, Stairs, Stones
 
 if TYPE_CHECKING:

@@ -41,9 +41,9 @@ import math
 from dataclasses import dataclass, replace
 
 import numpy as np
-from numba import njit
 
 from quadc.gaits.motion import FeetMove, PathPoints, Piece
+from quadc.jit import njit
 from quadc.robot import Robot
 
 #: Fractions of the joint speed and acceleration limits the time law plans to [-]: the

@@ -18,7 +18,6 @@ from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np
-from numba import njit
 
 from quadc.check.collision import pair_gaps
 from quadc.check.geometry import RobotGeometry
@@ -28,6 +27,7 @@ from quadc.gaits.balance import inset_point
 from quadc.gaits.motion import BodyMove, FeetMove, JointMove, Piece, Stance, SurfaceNormals
 from quadc.geometry import convex_hull, polygon_margins
 from quadc.ik import _REACH_SLACK, _leg_table, _solve_feet, solve_legs
+from quadc.jit import njit
 from quadc.robot import (
     LEGS,
     Kinematics,

@@ -22,9 +22,9 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
 
 import numpy as np
-from numba import njit
 
 from quadc.ik import _REACH_SLACK, _leg_table, _solve_feet, solve_legs
+from quadc.jit import njit
 from quadc.robot import (
     LEGS,
     Robot,
