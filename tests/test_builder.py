@@ -656,3 +656,46 @@ def test_the_compiled_tripod_torques_are_the_statics_ones(monkeypatch):
     monkeypatch.setattr(GaitBuilder, "tripod_torque_fraction", both)
     compile_mission(MISSIONS_DIR / "stairs_down.yaml")
     assert len(seen) > 100 and max(seen) > 0.3
+
+
+_FLAT = "schema_version: 1\nterrain:\n  - {type: flat, length: 3.0}\n"
+
+
+def _first_step_shift(b: GaitBuilder, preview: bool) -> tuple[np.ndarray, int]:
+    """The body shift before LH's first swing of 0.15 m on flat ground, the way the walking
+    gait asks for it, with or without the preview; and how often the swing was built."""
+    from quadc.gaits.climbing import body_pose
+
+    leg = 2  # LH
+    target = b.foot_on_ground(leg, float(b.stance.feet[leg, 0]) + 0.15)
+    landing = b.stance.feet.copy()
+    landing[leg] = target
+    built = [0]
+
+    def swing(s):
+        built[0] += 1
+        return [b.plain_swing(s, leg, target, gait="walking")]
+
+    base_z, pitch = body_pose(b.robot, b.stance.feet)
+    b.shift_for(
+        [leg],
+        swing,
+        base_z=base_z,
+        pitch=pitch,
+        desired_x=float(b.stance.feet[:, 0].mean()) + 0.04,
+        gait="walking",
+        where="test",
+        landing=landing,
+        preview=(lambda s: [b.plain_swing(s, leg, target, gait="walking")]) if preview else None,
+    )
+    return b.pieces[0].end.base.copy(), built[0]
+
+
+def test_a_preview_like_the_motion_skips_building_it_where_it_falls_short_and_shifts_alike():
+    """The first body position falls short of the margin along the swing (the swinging leg
+    carries the CoM with it); judged on a preview equal to the swing, the search takes the
+    same steps without building the swing for the positions it passes over."""
+    plain, built_plain = _first_step_shift(_builder_on(_FLAT), preview=False)
+    quick, built_quick = _first_step_shift(_builder_on(_FLAT), preview=True)
+    assert np.array_equal(plain, quick)
+    assert built_plain >= 2 and built_quick == built_plain - 1

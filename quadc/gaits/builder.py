@@ -544,6 +544,18 @@ class Balance:
     sigma: float
 
 
+def _swing_heights(
+    stance: Stance, leg: int, target: np.ndarray, clearance: float
+) -> tuple[float, float]:
+    """A swing's first heights [m] above its start and its landing (:meth:`GaitBuilder.
+    swing_piece`): ``clearance`` and 2 cm over the higher of the two."""
+    start = stance.feet[leg]
+    top_start = max(float(start[2]), float(target[2]))
+    lift = clearance + 0.02 + max(0.0, top_start - float(start[2]))
+    land = clearance + 0.02 + max(0.0, top_start - float(target[2]))
+    return lift, land
+
+
 def _off_plan(shift: float) -> str:
     """``shift`` [m] along x as the robot's place against its plan: "3.5 cm behind its plan"."""
     return f"{abs(shift) * 100:.1f} cm {'behind' if shift < 0 else 'ahead of'} its plan"
@@ -985,6 +997,7 @@ class GaitBuilder:
         where: str,
         landing: np.ndarray | None = None,
         raised: int = 0,
+        preview: Callable[[Stance], list[Piece]] | None = None,
     ) -> None:
         """Shift the body so the CoM stays inside the other feet's support along ``motion``.
 
@@ -1001,6 +1014,10 @@ class GaitBuilder:
                 for them too.
             raised: how many times the body has been raised by BODY_RAISE because a leg
                 folded under it met it (down steep stairs, a hind leg on the tread above).
+            preview: builds, cheaply, the pieces ``motion`` most often builds (a swing's
+                plain curve, without the search for one that clears the terrain): where the
+                CoM would leave the margin along them, the shift goes deeper into the
+                triangle at once, as it would after ``motion``'s own pieces fall short.
         """
         support = np.ones(4, dtype=bool)
         support[lifted] = False
@@ -1031,6 +1048,18 @@ class GaitBuilder:
                 )
                 trial.solve(self.robot)
                 shift = self.body_move(self.stance, base, pitch, gait=gait)
+                if preview is not None:
+                    quick = preview(shift.end)
+                    short = min((self.balance_of(p, support).margin for p in quick), default=np.inf)
+                    clear = min(self.body_terrain_clearance(p) for p in [shift, *quick])
+                    if short < margin - 1e-9 and clear >= BODY_TERRAIN_FLOOR:
+                        torque = max(
+                            (self.tripod_torque_fraction(p, support) for p in quick), default=0.0
+                        )
+                        want += max(margin - short, 0.0) + 0.002
+                        if torque > PLAN_TORQUE_FRACTION:
+                            want += 0.01
+                        continue
                 pieces = motion(shift.end)
                 clear = min(self.body_terrain_clearance(p) for p in [shift, *pieces])
                 if clear < BODY_TERRAIN_FLOOR:
@@ -1098,6 +1127,7 @@ class GaitBuilder:
                 where=where,
                 landing=landing,
                 raised=raised + 1,
+                preview=preview,
             )
             return
         for p in best[1]:
@@ -1240,11 +1270,7 @@ class GaitBuilder:
         fails with a LegTerrainError while ``creep_checks`` is on (the walking gait then tries
         the nudged footholds), and the first swing that fits is kept where it is off.
         """
-        start = stance.feet[leg]
-        top_start = max(float(start[2]), float(target[2]))
-        lift = clearance + 0.02 + max(0.0, top_start - float(start[2]))
-        land = clearance + 0.02 + max(0.0, top_start - float(target[2]))
-
+        lift, land = _swing_heights(stance, leg, target, clearance)
         drop = 0.0
 
         def swings(bow: float = 0.0) -> list[FeetMove]:
@@ -1324,6 +1350,22 @@ class GaitBuilder:
         raise LegTerrainError(
             where, f"{LEGS[leg]} cannot swing clear of the terrain to x = {target[0]:.3f} m"
         )
+
+    def plain_swing(
+        self,
+        stance: Stance,
+        leg: int,
+        target: np.ndarray,
+        *,
+        gait: str,
+        clearance: float = SWING_CLEARANCE,
+        configuration: str | None = None,
+    ) -> FeetMove:
+        """The swing :meth:`swing_piece` tries first where no face is near: its plain curve
+        at its first height, unchecked."""
+        lift, land = _swing_heights(stance, leg, target, clearance)
+        shape = (target, lift, land, 0.0)
+        return FeetMove(stance, {leg: shape}, gait=gait, configuration=configuration)
 
     def creep_clear(self, piece: FeetMove, leg: int) -> bool:
         """Whether a walking or climbing swing's foot clears the terrain with the robot off its

@@ -299,6 +299,9 @@ def _step_to(
         gait=params.gait,
         where=where,
         landing=landing,
+        preview=lambda s: [
+            b.plain_swing(s, leg, target, gait=params.gait, clearance=params.clearance)
+        ],
     )
 
 
