@@ -504,32 +504,34 @@ def _state_texts(traj: Trajectory) -> list[str]:
     if not np.isfinite(traj.time).all():  # json refuses it, with its own message
         return [_state_json(traj, k) for k in range(traj.n)]
     flags = np.column_stack([traj.contacts, traj.body_contact]).astype(np.int64)
-    keys = list(
-        zip(
-            map(tuple, flags.tolist()),
-            traj.configuration.tolist(),
-            traj.gait.tolist(),
-            strict=True,
-        )
+    # Each sample's set of flags and labels as one integer: flags bitwise, then the labels'
+    # numbers in order of first appearance.
+    configurations = traj.configuration.tolist()
+    gaits = traj.gait.tolist()
+    number_c = {c: k for k, c in enumerate(dict.fromkeys(configurations))}
+    number_g = {g: k for k, g in enumerate(dict.fromkeys(gaits))}
+    code = flags @ (1 << np.arange(flags.shape[1], dtype=np.int64))
+    code = code + (1 << flags.shape[1]) * (
+        np.fromiter(map(number_c.__getitem__, configurations), np.int64, traj.n)
+        + len(number_c) * np.fromiter(map(number_g.__getitem__, gaits), np.int64, traj.n)
     )
-    templates: dict[tuple, tuple[str, str]] = {}
-    for key in dict.fromkeys(keys):
-        (*contacts, body), configuration, gait = key
+    _, first, which = np.unique(code, return_index=True, return_inverse=True)
+    tails = []
+    for k in first.tolist():
+        *contacts, body = flags[k].tolist()
         tail = json.dumps(
             {
                 "contacts": contacts,
                 "body_contact": body,
-                "configuration": str(configuration),
-                "gait": str(gait),
+                "configuration": str(configurations[k]),
+                "gait": str(gaits[k]),
             },
             separators=(",", ":"),
         )
-        templates[key] = ('{"time":', "," + tail[1:])
+        tails.append("," + tail[1:])
     return [
-        head + repr(t) + tail
-        for t, (head, tail) in zip(
-            traj.time.tolist(), map(templates.__getitem__, keys), strict=True
-        )
+        '{"time":' + repr(t) + tail
+        for t, tail in zip(traj.time.tolist(), map(tails.__getitem__, which.tolist()), strict=True)
     ]
 
 
