@@ -138,28 +138,18 @@ def test_the_costliest_quantities_of_parts_of_a_table_join_into_the_wholes():
     import dataclasses
     import itertools
 
-    from quadc.check import PER_SAMPLE, CheckContext, context, per_sample, report, stability
+    from quadc.check import PER_SAMPLE, CheckContext, per_sample, report
     from quadc.check.context import join_rows, take_rows
     from tests.missions import compiled
-
-    # And the other quantities shared as each sample's own, which the check computes itself.
-    shared = {
-        "stability_margins": stability.support_margins,
-        "foot_gaps": context.foot_gaps,
-        "wheel_gaps": context.wheel_gaps,
-    }
-
-    def quantities(ctx: CheckContext) -> dict:
-        return {**per_sample(ctx), **{name: ctx.shared(name, f) for name, f in shared.items()}}
 
     result = compiled("gap")
     traj = result.trajectory
     ctx = CheckContext(traj, result.terrain, result.robot, result.mission.limits)
-    whole = quantities(ctx)
-    assert set(whole) == set(PER_SAMPLE) | set(shared)
+    whole = per_sample(ctx)
+    assert set(whole) == set(PER_SAMPLE)
     cuts = [0, 700, 702, 2900, traj.n]
     parts = [
-        quantities(
+        per_sample(
             CheckContext(traj.slice(a, b), result.terrain, result.robot, result.mission.limits)
         )
         for a, b in itertools.pairwise(cuts)

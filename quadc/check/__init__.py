@@ -52,10 +52,8 @@ CHECKS: Mapping[str, Callable[[CheckContext], CheckResult]] = {
 
 #: The per-sample quantities the checks share (:meth:`CheckContext.shared`) that cost the
 #: most, by name: the statics QP and the collision distances. Each sample's rows are its own,
-#: so ``quadc compile`` computes them piece by piece while the planner goes on, and gives them
-#: to its check (:func:`per_sample`, :func:`run_checks` ``given``). The stability margins and
-#: the feet's and wheels' terrain gaps are shared the same way but left to the check itself:
-#: with them, the time law's process fell 0.8 s behind the planner on course.
+#: so ``quadc compile`` computes them piece by piece while the planner goes on, and gives
+#: them to its check (:func:`per_sample`, :func:`run_checks` ``given``).
 PER_SAMPLE: Mapping[str, Callable[[CheckContext], Any]] = {
     "statics": context.statics,
     "terrain_distances": collision.terrain_distances,

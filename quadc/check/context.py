@@ -211,37 +211,25 @@ class CheckContext:
             loose.reshape(shape),
         )
 
-    @property
+    @cached_property
     def foot_gaps(self) -> Gaps:
-        """Distances of the foot spheres to the terrain (N, 4), LEGS order (shared: each
-        sample's are its own)."""
-        return self.shared("foot_gaps", foot_gaps)
+        """Distances of the foot spheres to the terrain (N, 4), LEGS order."""
+        return self._gaps(self.feet, self.robot.foot_radius)
 
-    @property
+    @cached_property
     def wheel_gaps(self) -> Gaps:
-        """Distances of the wheels to the terrain (N, 4), each a sphere of its rim radius
-        (shared: each sample's are its own).
+        """Distances of the wheels to the terrain (N, 4), each a sphere of its rim radius.
 
         Exact for a wheel whose axle is parallel to the surface and to the edges near it, which
         is the case on this 2.5-D course while the body is not rolled.
         """
-        return self.shared("wheel_gaps", wheel_gaps)
+        return self._gaps(self.wheels, self.robot.wheel_radius)
 
     # -- statics --------------------------------------------------------------------------
     @property
     def statics(self) -> StaticsResult:
         """The statics QP's answer for every sample (DESIGN §6), see :func:`solve_statics`."""
         return self.shared("statics", statics)
-
-
-def foot_gaps(ctx: CheckContext) -> Gaps:
-    """:attr:`CheckContext.foot_gaps` of a context."""
-    return ctx._gaps(ctx.feet, ctx.robot.foot_radius)
-
-
-def wheel_gaps(ctx: CheckContext) -> Gaps:
-    """:attr:`CheckContext.wheel_gaps` of a context."""
-    return ctx._gaps(ctx.wheels, ctx.robot.wheel_radius)
 
 
 def statics(ctx: CheckContext) -> StaticsResult:
@@ -329,9 +317,7 @@ __all__ = [
     "GAP_REACH",
     "CheckContext",
     "Gaps",
-    "foot_gaps",
     "join_rows",
     "statics",
     "take_rows",
-    "wheel_gaps",
 ]

@@ -16,7 +16,6 @@ pairs, and a pair is a hull edge when every other loaded contact lies on one sid
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from functools import lru_cache
 from itertools import combinations
 
@@ -113,24 +112,9 @@ def margins(points: np.ndarray, loaded: np.ndarray, com: np.ndarray) -> tuple[np
     return margin, pairs[nearest].reshape(n, 2), polygon
 
 
-@dataclass(frozen=True)
-class Margins:
-    """The stability margin of every sample (:func:`margins` over a table).
-
-    Attributes:
-        margin: (N,) [m].
-        nearest: the pair of contacts (N, 2), CONTACT_NAMES indices, whose hull edge or
-            segment sets it.
-        polygon: the supports span a polygon (N,).
-    """
-
-    margin: np.ndarray
-    nearest: np.ndarray
-    polygon: np.ndarray
-
-
-def support_margins(ctx: CheckContext) -> Margins:
-    """The stability margins of a context's samples (shared: each sample's are its own)."""
+def check(ctx: CheckContext) -> CheckResult:
+    """Check the static stability margin of every sample."""
+    threshold = ctx.thresholds.stability_margin
     points = ctx.contact_points[..., :2]
     loaded = ctx.loaded
     com = ctx.com[:, :2]
@@ -148,15 +132,6 @@ def support_margins(ctx: CheckContext) -> Margins:
         )
         margin[part] = m
         nearest[part] = active[pair]
-    return Margins(margin, nearest, polygon)
-
-
-def check(ctx: CheckContext) -> CheckResult:
-    """Check the static stability margin of every sample."""
-    threshold = ctx.thresholds.stability_margin
-    loaded = ctx.loaded
-    found = ctx.shared("stability_margins", support_margins)
-    margin, nearest, polygon = found.margin, found.nearest, found.polygon
 
     def supports(k: int) -> str:
         return ",".join(name for name, on in zip(CONTACT_NAMES, loaded[k], strict=True) if on)
@@ -206,4 +181,4 @@ def check(ctx: CheckContext) -> CheckResult:
     )
 
 
-__all__ = ["KINDS", "Margins", "check", "margins", "support_margins"]
+__all__ = ["KINDS", "check", "margins"]
