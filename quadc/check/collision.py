@@ -345,20 +345,22 @@ def pair_gaps(
         out[p] = pair_bounds(geom, i, j, placed[i], placed[j], np.full(n, -np.inf), cutoff)
     which, rows = np.nonzero(out < cutoff)  # (pair, sample) within the cutoff
     if rows.size:
-        first_shape = np.array([pairs[p][0] for p in which.tolist()], dtype=int)
-        second_shape = np.array([pairs[p][1] for p in which.tolist()], dtype=int)
+        # As _pair_distances gathers them: the placements stacked shape-major, then taken by
+        # (shape, sample).
+        shapes = list(placed)
+        slot = {g: k for k, g in enumerate(shapes)}
+        rotations = np.stack([placed[g].rotation for g in shapes])  # (G, n, 3, 3)
+        origins = np.stack([placed[g].origin for g in shapes])  # (G, n, 3)
+        pair_shapes = np.array(pairs, dtype=int).reshape(-1, 2)[which]
+        first, second = pair_shapes[:, 0], pair_shapes[:, 1]
+        at_first = np.array([slot[g] for g in first.tolist()], dtype=int)
+        at_second = np.array([slot[g] for g in second.tolist()], dtype=int)
         out[which, rows] = pair_distances(
             geom,
-            first_shape,
-            second_shape,
-            Placement(
-                np.stack([placed[g].rotation[r] for g, r in zip(first_shape, rows, strict=True)]),
-                np.stack([placed[g].origin[r] for g, r in zip(first_shape, rows, strict=True)]),
-            ),
-            Placement(
-                np.stack([placed[g].rotation[r] for g, r in zip(second_shape, rows, strict=True)]),
-                np.stack([placed[g].origin[r] for g, r in zip(second_shape, rows, strict=True)]),
-            ),
+            first,
+            second,
+            Placement(rotations[at_first, rows], origins[at_first, rows]),
+            Placement(rotations[at_second, rows], origins[at_second, rows]),
         )
     return out
 

@@ -1048,10 +1048,11 @@ class GaitBuilder:
                 )
                 trial.solve(self.robot)
                 shift = self.body_move(self.stance, base, pitch, gait=gait)
+                shift_clear = self.body_terrain_clearance(shift)
                 if preview is not None:
                     quick = preview(shift.end)
                     short = min((self.balance_of(p, support).margin for p in quick), default=np.inf)
-                    clear = min(self.body_terrain_clearance(p) for p in [shift, *quick])
+                    clear = min([shift_clear] + [self.body_terrain_clearance(p) for p in quick])
                     if short < margin - 1e-9 and clear >= BODY_TERRAIN_FLOOR:
                         torque = max(
                             (self.tripod_torque_fraction(p, support) for p in quick), default=0.0
@@ -1061,7 +1062,7 @@ class GaitBuilder:
                             want += 0.01
                         continue
                 pieces = motion(shift.end)
-                clear = min(self.body_terrain_clearance(p) for p in [shift, *pieces])
+                clear = min([shift_clear] + [self.body_terrain_clearance(p) for p in pieces])
                 if clear < BODY_TERRAIN_FLOOR:
                     # The body would meet the terrain: the CoM further back in the triangle.
                     met = clear
