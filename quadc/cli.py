@@ -680,11 +680,17 @@ def run() -> None:
     behind, matplotlib's removal of its temporary folder, coverage's data; then the wait
     for other threads) and the output is flushed; then the process ends without the
     teardown, with the command's exit code.
+
+    The allocator keeps the memory a command frees for its next arrays
+    (:func:`~quadc.allocator.keep_freed_memory`).
     """
     import atexit
     import os
     import threading
 
+    from quadc.allocator import keep_freed_memory
+
+    keep_freed_memory()
     try:
         main(prog_name="quadc")
         code: object = 0

@@ -1,0 +1,48 @@
+"""The C allocator's thresholds for a ``quadc`` command (glibc's ``mallopt``).
+
+A compile allocates and frees arrays of a few megabytes thousands of times (a table's column
+is 0.4 MB per joint on the long course, a batch of check quantities tens of MB). glibc serves
+each block over its mmap threshold (128 KiB, raised as far as 32 MiB by the blocks it sees
+freed) with fresh pages from the kernel and gives them back when the block is freed; every
+new page then costs a page fault and the kernel's zeroing. On course that was 350,000 faults
+and 1.3 s of system time over the four processes of ``quadc compile``.
+
+:func:`keep_freed_memory` has the allocator serve such blocks from its heap and keep what is
+freed for the next ones: 250,000 faults, ~0.3 s less system time, the same files. The price
+is that the heap does not shrink before the process ends, which a command that ends when
+its work is done does not mind; the library itself never calls it.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import ctypes.util
+
+#: mallopt's parameters (glibc's malloc.h).
+M_TRIM_THRESHOLD = -1
+M_MMAP_THRESHOLD = -3
+#: Blocks up to this size come from the heap [bytes]: all a compile makes.
+MMAP_THRESHOLD = 256 << 20
+#: The free memory at the heap's top that stays with the process [bytes].
+TRIM_THRESHOLD = 1 << 30
+
+
+def keep_freed_memory() -> bool:
+    """Set the allocator's thresholds (see the module's docstring) for this process and the
+    processes it forks. Returns whether it could: False where the C library has no
+    ``mallopt`` (macOS) or refuses the values."""
+    name = ctypes.util.find_library("c")
+    try:
+        libc = ctypes.CDLL(name)
+        mallopt = libc.mallopt
+    except (OSError, AttributeError, TypeError):
+        return False
+    mallopt.argtypes = (ctypes.c_int, ctypes.c_int)
+    mallopt.restype = ctypes.c_int
+    # mallopt returns 1 on success, 0 on error.
+    return bool(mallopt(M_MMAP_THRESHOLD, MMAP_THRESHOLD)) and bool(
+        mallopt(M_TRIM_THRESHOLD, TRIM_THRESHOLD)
+    )
+
+
+__all__ = ["keep_freed_memory"]

@@ -1,0 +1,49 @@
+"""The allocator's thresholds (quadc.allocator): freed blocks are served again without new
+page faults. Each case runs in a fresh interpreter, whose allocator nothing else has tuned."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+PROBE = """
+import json, resource, sys
+import numpy as np
+from quadc.allocator import keep_freed_memory
+tuned = keep_freed_memory() if sys.argv[1] == "tuned" else None
+def faults():
+    return resource.getrusage(resource.RUSAGE_SELF).ru_minflt
+out = {"tuned": tuned}
+# Blocks of 3 MB, and blocks growing from 1 to 5.5 MB: over glibc's default mmap threshold,
+# each allocated, written and freed.
+for name, sizes in (("same", [3 << 17] * 6), ("growing", [k << 17 for k in range(1, 12)] * 2)):
+    block = np.ones(sizes[0])
+    del block
+    before = faults()
+    for size in sizes:
+        block = np.ones(size)
+        del block
+    out[name] = faults() - before
+print(json.dumps(out))
+"""
+
+
+def _probe(mode: str) -> dict[str, int]:
+    done = subprocess.run(
+        [sys.executable, "-c", PROBE, mode], capture_output=True, text=True, check=True
+    )
+    return json.loads(done.stdout)
+
+
+def test_freed_blocks_come_back_without_page_faults() -> None:
+    plain, tuned = _probe("plain"), _probe("tuned")
+    assert tuned["tuned"] is True
+    # Untuned, glibc maps fresh pages for (some of) these blocks and unmaps them when they
+    # are freed: a 4 KiB page fault each time a page is first written.
+    assert plain["same"] > 200
+    assert plain["growing"] > 1000
+    # Tuned, the heap keeps them: blocks of a size seen before cost nothing, growing
+    # ones (here) well under half: the pages the heap grows by.
+    assert tuned["same"] < 50
+    assert 2 * tuned["growing"] < plain["growing"]
