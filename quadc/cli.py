@@ -492,7 +492,6 @@ def compile_command(
 
     from quadc.compiler import compile_mission
     from quadc.exceptions import InputError
-    from quadc.io.background import Encoding
     from quadc.io.csv import csv_bytes
     from quadc.io.files import refuse_existing, write_atomic
     from quadc.io.mcap import mcap_bytes
@@ -510,25 +509,26 @@ def compile_command(
     targets = {fmt: folder / f"{mission.name}.{fmt}" for fmt in dict.fromkeys(wanted)}
     refuse_existing(targets.values(), overwrite)
     busy = err.status(f"compiling {mission.name}") if err.is_terminal else nullcontext()
-    encoding: list[Encoding] = []
-
-    def encode(traj: Any, robot: Any) -> None:
-        # Each file is encoded in a process of its own while this one checks the table: the
-        # check's costliest parts were done while the motion was planned (TimeLaw).
-        encoders = {"csv": lambda: csv_bytes(traj), "mcap": lambda: mcap_bytes(traj, robot)}
-        encoding.extend(Encoding({fmt: encoders[fmt]}) for fmt in targets)
-
+    # The files are encoded while the table is checked, on the other core: the MCAP (the
+    # longer) in the time law's process once it has handed over the table, the CSV in a
+    # process of its own (compile_mission's encoders); the check's costliest parts were
+    # done while the motion was planned (TimeLaw).
+    writers = {"mcap": mcap_bytes, "csv": lambda traj, robot: csv_bytes(traj)}
+    with busy:
+        compiled = compile_mission(
+            mission,
+            rate_hz=rate,
+            encoders={fmt: writers[fmt] for fmt in writers if fmt in targets},
+            fork=True,
+        )
     try:
-        with busy:
-            compiled = compile_mission(mission, rate_hz=rate, on_table=encode, fork=True)
         print_plan(compiled)
         if not compiled.report.ok:
             print_violations(compiled.report, f"{mission.name}: the compiled table fails its check")
             raise Failed(f"{mission.name}: the table is infeasible; nothing was written")
-        files = {fmt: data for job in encoding for fmt, data in job.result().items()}
+        files = compiled.files.result()
     finally:
-        for job in encoding:
-            job.cancel()
+        compiled.files.cancel()
     folder.mkdir(parents=True, exist_ok=True)
     for fmt, path in targets.items():
         write_atomic(path, files[fmt], overwrite=overwrite)

@@ -8,8 +8,9 @@ the same checker as ``quadc check``. The caller decides what to do with a table 
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from dataclasses import dataclass
+import functools
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -32,7 +33,7 @@ from quadc.gaits.transitions import (
     to_sprawling,
 )
 from quadc.gaits.walking import walk_to
-from quadc.io.background import Stream
+from quadc.io.background import Encoding, Stream
 from quadc.mission import Flat, Mission, load_mission
 from quadc.planner import Plan, make_plan, segment_configuration, switch_for, walk_params
 from quadc.robot import LEGS, Robot, pitch_quat
@@ -51,6 +52,7 @@ class Compiled:
         trajectory: the table.
         report: the checker's verdict on it.
         events: (body x, what) of the plan's switches, in order.
+        files: the files :func:`compile_mission`'s encoders are making of the table.
     """
 
     mission: Mission
@@ -61,6 +63,7 @@ class Compiled:
     trajectory: Trajectory
     report: CheckReport
     events: tuple[tuple[float, str], ...]
+    files: Encoded = field(default_factory=lambda: Encoded({}), compare=False, repr=False)
 
     @property
     def duration(self) -> float:
@@ -70,6 +73,58 @@ class Compiled:
     def speed_bound_ratio(self) -> float:
         """Duration over the pure joint-speed bound of the same sampled path [-]."""
         return self.duration / self.samples.bound if self.samples.bound > 0 else 1.0
+
+
+#: What makes a file of a table: its bytes, of the table and the robot.
+Encoder = Callable[[Trajectory, Robot], bytes]
+
+
+class Encoded:
+    """Files of a compiled table being made (:func:`compile_mission`'s ``encoders``): take
+    them with :meth:`result` once the table has passed its check, or :meth:`cancel` them.
+
+    ``made`` maps a file's name to a function that returns its bytes: at once if it was
+    encoded elsewhere meanwhile (a :class:`~quadc.io.background.Stream`'s
+    :meth:`~quadc.io.background.Stream.later`, an
+    :class:`~quadc.io.background.Encoding`), else by encoding it now. ``cancels`` stop that
+    work.
+    """
+
+    def __init__(
+        self,
+        made: Mapping[str, Callable[[], bytes]],
+        cancels: tuple[Callable[[], None], ...] = (),
+    ) -> None:
+        self._made = dict(made)
+        self._cancels = cancels
+        self._cancelled = False
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        return tuple(self._made)
+
+    def result(self) -> dict[str, bytes]:
+        """Each file's bytes, in the encoders' order.
+
+        Raises:
+            whatever an encoder raised; RuntimeError if a process encoding one died.
+        """
+        if self._cancelled:
+            raise RuntimeError("these files were cancelled")
+        try:
+            return {name: make() for name, make in self._made.items()}
+        finally:
+            self.cancel()
+
+    def cancel(self) -> None:
+        """Stop what is still being made; nothing of it is left running."""
+        self._cancelled = True
+        for cancel in self._cancels:
+            cancel()
+
+
+def _taken(encoding: Encoding, name: str) -> bytes:
+    return encoding.result()[name]
 
 
 def initial_stance(robot: Robot, terrain: Terrain, mission: Mission) -> Stance:
@@ -448,14 +503,17 @@ def compile_mission(
     *,
     robot: Robot | None = None,
     rate_hz: int | None = None,
-    on_table: Callable[[Trajectory, Robot], object] | None = None,
+    encoders: Mapping[str, Encoder] | None = None,
     fork: bool = False,
 ) -> Compiled:
     """Compile a mission into a checked table.
 
     Args:
-        on_table: called with the table and the robot once the table exists, before it is
-            checked (``quadc compile`` starts encoding its files there).
+        encoders: files to make of the table, by name (``quadc compile`` passes its CSV and
+            MCAP writers); the result's :attr:`Compiled.files` has them. With ``fork`` they
+            are made while the table is checked: the first in the time law's process as soon
+            as it has handed over the table, each other in a process of its own. The caller
+            takes them (:meth:`Encoded.result`) or cancels them.
         fork: time and sample the pieces in a forked process while the planner goes on,
             with the checks' costliest quantities (:class:`TimeLaw`; ``quadc compile`` does,
             on two cores): the same table and verdict, sooner (the statics QP warm-starts
@@ -472,9 +530,20 @@ def compile_mission(
     robot = robot or Robot(mission.robot)
     terrain = Terrain.from_mission(mission)
     rate = rate_hz or mission.rate_hz
+    meta = _meta(mission, robot, rate)
+    encoders = dict(encoders or {})
+    first = next(iter(encoders), None) if fork else None
+
+    def encode_first(result: tuple[Samples, dict[str, Any]]) -> bytes:
+        assert first is not None
+        return encoders[first](table_of(result[0], meta), robot)
 
     def time_law() -> Stream:
-        return Stream(TimeLaw(robot, terrain, mission, rate, checks=fork), fork=fork)
+        return Stream(
+            TimeLaw(robot, terrain, mission, rate, checks=fork),
+            fork=fork,
+            after=encode_first if first is not None else None,
+        )
 
     # The time law's process starts before the plan is made: it loads what it compiles
     # (TimeLaw.warm) meanwhile, on the other core.
@@ -499,15 +568,42 @@ def compile_mission(
         raise
     try:
         samples, given = law.result()
-    finally:
+    except BaseException:
         law.cancel()
-    trajectory = table_of(samples, _meta(mission, robot, rate))
-    if on_table is not None:
-        on_table(trajectory, robot)
-    report = run_checks(trajectory, terrain, robot, mission.limits, given=given)
+        raise
+    trajectory = table_of(samples, meta)
+    made: dict[str, Callable[[], bytes]] = {}
+    cancels: list[Callable[[], None]] = [law.cancel]
+    for name, encoder in encoders.items():
+        encode = functools.partial(encoder, trajectory, robot)
+        if name == first:
+            made[name] = law.later
+        elif fork:
+            encoding = Encoding({name: encode})
+            made[name] = functools.partial(_taken, encoding, name)
+            cancels.append(encoding.cancel)
+        else:
+            made[name] = encode
+    files = Encoded(made, tuple(cancels))
+    try:
+        report = run_checks(trajectory, terrain, robot, mission.limits, given=given)
+    except BaseException:
+        files.cancel()
+        raise
+    if not report.ok:
+        files.cancel()
     return Compiled(
-        mission, terrain, robot, plan, samples, trajectory, report, tuple(builder.events)
+        mission, terrain, robot, plan, samples, trajectory, report, tuple(builder.events), files
     )
 
 
-__all__ = ["Compiled", "TimeLaw", "build_pieces", "compile_mission", "initial_stance", "table_of"]
+__all__ = [
+    "Compiled",
+    "Encoded",
+    "Encoder",
+    "TimeLaw",
+    "build_pieces",
+    "compile_mission",
+    "initial_stance",
+    "table_of",
+]

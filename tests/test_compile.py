@@ -3,6 +3,9 @@ paper's configuration rules where its terrain asks for them."""
 
 from __future__ import annotations
 
+import multiprocessing
+import os
+
 import numpy as np
 import pytest
 
@@ -381,10 +384,21 @@ def test_the_time_law_done_in_another_process_meanwhile_gives_the_same_table(mon
         builders.append(build(*args, **kwargs))
         return builders[-1]
 
+    def where(trajectory, robot):
+        return b"%d %d" % (os.getpid(), trajectory.n)
+
     reference = compiled("sand_stones")
     monkeypatch.setattr(compiler, "build_pieces", keep)
-    forked = compile_mission(reference.mission, fork=True)
+    encoders = {"pid": where, "csv": lambda trajectory, robot: csv_bytes(trajectory)}
+    forked = compile_mission(reference.mission, encoders=encoders, fork=True)
     assert csv_bytes(forked.trajectory) == csv_bytes(reference.trajectory)
+    # The files are made meanwhile: the first in the time law's process, of its own copy of
+    # the table, the others in processes of their own.
+    files = forked.files.result()
+    assert list(files) == ["pid", "csv"] and files["csv"] == csv_bytes(reference.trajectory)
+    pid, rows = map(int, files["pid"].split())
+    assert pid not in (os.getpid(), 0) and rows == reference.trajectory.n
+    assert multiprocessing.active_children() == []
     assert forked.report.ok and forked.samples.bound == reference.samples.bound
     # The checks' costliest quantities were computed there too, piece by piece: the same
     # verdict (the statics QP warm-starts from its last solve in a process: ~1e-9 apart).
@@ -396,6 +410,21 @@ def test_the_time_law_done_in_another_process_meanwhile_gives_the_same_table(mon
     assert builder._settled == len(builder.pieces)  # every piece was handed over
     mine = {id(p) for p in builder.pieces}
     assert all(id(t.piece) in mine for t in forked.samples.pieces)
+
+
+def test_without_fork_the_files_are_encoded_here_when_taken():
+    calls = []
+
+    def where(trajectory, robot):
+        calls.append(trajectory.n)
+        return b"%d" % os.getpid()
+
+    result = compile_mission(compiled("gap").mission, encoders={"pid": where})
+    assert calls == [] and result.files.names == ("pid",)
+    assert result.files.result() == {"pid": b"%d" % os.getpid()}
+    assert calls == [result.trajectory.n]
+    with pytest.raises(RuntimeError, match="cancelled"):  # taken once: let go
+        result.files.result()
 
 
 def test_a_settled_piece_cannot_be_taken_back():

@@ -283,3 +283,62 @@ def test_a_stream_whose_process_dies_raises_and_leaves_nothing(
     assert stream._process.exitcode == 3
     assert not stream._sender.is_alive()
     assert list(tmp_path.iterdir()) == []
+
+
+def _pid_and_size(result: tuple[int, list[tuple[object, int]], bytes]) -> tuple[int, int, bytes]:
+    """A Stream's work after its result: where it ran, what it was given, 25.6 MB."""
+    return os.getpid(), len(result[1]), bytes(range(256)) * 100_000
+
+
+@pytest.mark.parametrize("fork", [True, False])
+def test_a_streams_work_after_its_result_is_done_there_on_that_result(fork):
+    stream = Stream(_Collect(), fork=fork, after=_pid_and_size)
+    for k in range(7):
+        stream.add(k)
+    pid, _, _ = stream.result()
+    # The result comes first; the work after it is still going on, in the same process.
+    later_pid, count, big = stream.later()
+    assert later_pid == pid and (pid != os.getpid()) == fork
+    assert count == 7 and big == bytes(range(256)) * 100_000
+    if fork:
+        assert stream._process is not None and not stream._process.is_alive()
+
+
+def test_a_streams_error_after_its_result_is_raised_by_later_as_itself():
+    def bad(result: object) -> bytes:
+        raise TableError("t.mcap", "cannot encode")
+
+    stream = Stream(_Collect(), after=bad)
+    stream.add(0)
+    assert stream.result()[1] == [(0, 0)]
+    with pytest.raises(TableError, match="cannot encode"):
+        stream.later()
+    assert stream._process is not None and not stream._process.is_alive()
+
+
+def test_a_stream_whose_result_fails_does_not_do_the_work_after_it(tmp_path):
+    ran = tmp_path / "ran"
+    stream = Stream(_Collect(fail_at=1), after=lambda result: ran.write_bytes(b""))
+    for k in range(3):
+        stream.add(k)
+    with pytest.raises(TableError, match="item 1 is bad"):
+        stream.result()
+    assert stream._process is not None and not stream._process.is_alive()
+    assert not ran.exists()
+
+
+def test_a_streams_work_after_its_result_stops_when_cancelled():
+    stream = Stream(_Collect(), after=lambda result: time.sleep(30))
+    stream.add(0)
+    stream.result()
+    started = time.monotonic()
+    stream.cancel()
+    assert time.monotonic() - started < 10
+    assert stream._process is not None and not stream._process.is_alive()
+
+
+def test_a_stream_without_work_after_its_result_has_no_later():
+    stream = Stream(_Collect())
+    stream.result()
+    with pytest.raises(RuntimeError, match="no work after its result"):
+        stream.later()

@@ -2,8 +2,9 @@
 
 Encoding a long table takes seconds (the CSV prints a million floats, the MCAP builds three
 messages per sample), and so does checking it; they do not depend on each other. ``quadc
-compile`` starts the encoding as soon as the table exists and checks it meanwhile; only if the
-check passes are the bytes taken and written. A failed check cancels the encoding, so nothing
+compile`` starts the encoding as soon as the table exists and checks it meanwhile (the MCAP in
+the process that timed the motion, once it has handed over the table: :class:`Stream`'s
+``after``); only if the check passes are the bytes taken and written. A failed check cancels the encoding, so nothing
 is written. The checker runs some of its checks in the same way, on the other core
 (:func:`quadc.check.report`). Where ``fork`` is not available the work is done when its results
 are asked for.
@@ -189,10 +190,12 @@ def _stream(
     consumer: _Consumer,
     spill: str | None,
     parent_ends: tuple[Connection, Connection],
+    after: Callable[[Any], Any] | None,
 ) -> None:
     """The child of a :class:`Stream`: each item to the consumer, then its result, through
     the file ``spill`` where it can be written (a large result moves faster through memory
-    than through the pipe), else through the pipe."""
+    than through the pipe), else through the pipe; then ``after``'s of that result, through
+    the pipe."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     for end in parent_ends:  # the parent's ends, inherited: else a pipe never ends here
         end.close()
@@ -218,18 +221,30 @@ def _stream(
         parts = _frame((ok, value), numbers)
     except Exception as err:
         parts = _frame((False, _portable(err)), {})
+    spilled = False
     if spill is not None:
         try:
             with open(spill, "wb") as file:
                 for part in parts:
                     file.write(part)
-            send.send(True)
-            send.close()
-            return
+            spilled = True
         except OSError:  # no room there: through the pipe
             pass
-    send.send(False)
-    send.send_bytes(b"".join(parts))
+    send.send(spilled)
+    if not spilled:
+        send.send_bytes(b"".join(parts))
+    del parts
+    if ok and after is not None:
+        try:
+            later: tuple[bool, object] = True, after(value)
+        except Exception as err:  # handed to the parent, which raises it
+            later = False, _portable(err)
+        try:
+            data = pickle.dumps(later, pickle.HIGHEST_PROTOCOL)
+        except Exception as err:
+            data = pickle.dumps((False, _portable(err)), pickle.HIGHEST_PROTOCOL)
+        with contextlib.suppress(OSError):  # the parent went away, or no longer wants it
+            send.send_bytes(data)
     send.close()
 
 
@@ -250,10 +265,23 @@ class Stream:
     :meth:`result` is ``consumer.finish()``'s. In the result the items stand for themselves:
     the parent's own objects, not copies. Where ``fork`` is not available, or with
     ``fork=False``, the consumer runs here, at each :meth:`add`.
+
+    With ``after``, the child goes on once it has handed over the result: :meth:`later` is
+    ``after(result)``, worked out meanwhile (``quadc compile`` encodes a file of the table
+    there while it checks the table); it must pickle. :meth:`cancel` stops it if it is not
+    wanted.
     """
 
-    def __init__(self, consumer: _Consumer, *, fork: bool = True) -> None:
+    def __init__(
+        self,
+        consumer: _Consumer,
+        *,
+        fork: bool = True,
+        after: Callable[[Any], Any] | None = None,
+    ) -> None:
         self._consumer = consumer
+        self._after = after
+        self._value: Any = None
         self._items: list[Any] = []
         self._process = None
         self._spill: str | None = None
@@ -275,6 +303,7 @@ class Stream:
                     consumer,
                     self._spill,
                     (self._send, self._receive),
+                    after,
                 ),
                 daemon=True,
             )
@@ -318,7 +347,8 @@ class Stream:
             item could not be sent.
         """
         if self._process is None:
-            return self._consumer.finish()
+            self._value = self._consumer.finish()
+            return self._value
         try:
             self._queue.put(pickle.dumps(_End()))
             self._queue.put(None)
@@ -346,13 +376,43 @@ class Stream:
         except BaseException:
             self.cancel()  # Ctrl-C or an error here: the child's work is not wanted
             raise
-        self._receive.close()
-        self._process.join()
         self._remove_spill()
+        if self._after is None:
+            self._end()
         ok, value = _ToItem(io.BytesIO(data), self._items, buffers).load()
+        if not ok:
+            self.cancel()
+            raise value
+        return value
+
+    def later(self) -> Any:
+        """``after``'s result, once :meth:`result` has been taken.
+
+        Raises:
+            whatever ``after`` raised; RuntimeError if the child process died.
+        """
+        if self._after is None:
+            raise RuntimeError("this Stream has no work after its result")
+        if self._process is None:
+            return self._after(self._value)
+        try:
+            try:
+                ok, value = pickle.loads(self._receive.recv_bytes())
+            except EOFError:
+                raise RuntimeError(_ended_without_result(self._process)) from None
+        except BaseException:
+            self.cancel()
+            raise
+        self._end()
         if not ok:
             raise value
         return value
+
+    def _end(self) -> None:
+        """The child has sent all it had: let it go."""
+        self._receive.close()
+        assert self._process is not None
+        self._process.join()
 
     def cancel(self) -> None:
         """Stop the work; its result is not wanted. Nothing of it is left running."""
