@@ -4,10 +4,10 @@ Encoding a long table takes seconds (the CSV prints a million floats, the MCAP b
 messages per sample), and so does checking it; they do not depend on each other. ``quadc
 compile`` starts the encoding as soon as the table exists and checks it meanwhile (the MCAP in
 the process that timed the motion, once it has handed over the table: :class:`Stream`'s
-``after``); only if the check passes are the bytes taken and written. A failed check cancels the encoding, so nothing
-is written. The checker runs some of its checks in the same way, on the other core
-(:func:`quadc.check.report`). Where ``fork`` is not available the work is done when its results
-are asked for.
+``after``); only if the check passes are the bytes taken and written. A failed check cancels
+the encoding, so nothing is written. The checker runs some of its checks in the same way, on
+the other core (:func:`quadc.check.report`). Where ``fork`` is not available the work is done
+when its results are asked for.
 """
 
 from __future__ import annotations
