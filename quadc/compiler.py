@@ -38,7 +38,7 @@ from quadc.mission import Flat, Mission, load_mission
 from quadc.planner import Plan, make_plan, segment_configuration, switch_for, walk_params
 from quadc.robot import LEGS, Robot, pitch_quat
 from quadc.terrain import Terrain
-from quadc.timing import Samples, TimedPiece, body_accel, retime, time_piece
+from quadc.timing import Samples, TimedPiece, body_accel, retime, retime_own, time_piece
 from quadc.trajectory import TableMeta, Trajectory
 
 
@@ -356,14 +356,13 @@ class TimeLaw:
             base_accel=body_accel(self.limits.friction, slope),
             touchdown=slope > 0.0,
         )
-        self.timed.append(timed)
         if timed.duration <= 0.0:
+            self.timed.append(timed)
             return
         # Its samples where it lies between two others (the first and the last piece also
-        # have a rest hold; they are sampled again).
-        grid = timed.on_grid(self.rate_hz)
-        local = np.arange(round(grid.duration * self.rate_hz)) / self.rate_hz
-        points = piece.evaluate(self.robot, grid.sigma_at(local))
+        # have a rest hold; they are sampled again), re-timed where they break a limit.
+        timed, local, points = retime_own(self.robot, timed, self.rate_hz, self.limits.joint_accel)
+        self.timed.append(timed)
         self.points[(id(timed), local.tobytes())] = timed, points
         if self.checks:
             # The labels sample() gives these rows: the piece's, all along.

@@ -88,6 +88,8 @@ class TimedPiece:
         base_accel: the body's acceleration limit it was timed with (:func:`body_accel`)
             [m/s²].
         touchdown: timed with its feet's touchdown slowed (:func:`time_piece`).
+        scale: the share of the acceleration limits it was timed with (:func:`time_piece`,
+            :func:`retime`).
     """
 
     piece: Piece
@@ -98,6 +100,7 @@ class TimedPiece:
     duration: float
     base_accel: float = BASE_ACCEL
     touchdown: bool = False
+    scale: float = 1.0
 
     @property
     def length(self) -> float:
@@ -208,7 +211,7 @@ def time_piece(
     rough = float(np.linalg.norm(np.diff(q[:, :12], axis=0), axis=1).sum())
     if rough == 0.0 and np.abs(np.diff(q, axis=0)).max() == 0.0:
         zeros = np.zeros(_COARSE)
-        return TimedPiece(piece, coarse, zeros, zeros, zeros, 0.0, base_accel, touchdown)
+        return TimedPiece(piece, coarse, zeros, zeros, zeros, 0.0, base_accel, touchdown, scale)
     m = int(np.clip(np.ceil(rough / _GRID_STEP), 2 * _COARSE, 4000)) + 1
     sigma = np.linspace(0.0, 1.0, m)
     q = _coordinates(piece.evaluate(robot, sigma))
@@ -221,7 +224,7 @@ def time_piece(
         accel = accel * _touchdown_shares(piece, sigma)[:, None]
     v = _path_speeds(q, arc, speed, accel, headroom=0.98)
     times = _times(arc, v)
-    return TimedPiece(piece, sigma, arc, times, v, float(times[-1]), base_accel, touchdown)
+    return TimedPiece(piece, sigma, arc, times, v, float(times[-1]), base_accel, touchdown, scale)
 
 
 def _touchdown_shares(piece: Piece, sigma: np.ndarray) -> np.ndarray:
@@ -519,6 +522,51 @@ RETIME_TARGET = 0.95
 RETIME_SCALES = (0.6, 0.95)
 
 
+def own_excess(joints: np.ndarray, rate_hz: int, robot: Robot, joint_accel: float) -> float:
+    """The worst ratio (:func:`limit_ratios`) of the samples of a piece ``joints`` (n, 12)
+    that break a limit (:func:`limit_excess`) by differences of the piece's own samples
+    alone (its rows 1 to n - 2, which the table's differences take from no other piece),
+    or 0.0 if none does: the same figures as :func:`retime` finds for those rows."""
+    q = joints
+    if q.shape[0] < 3:
+        return 0.0
+    dt = 1.0 / rate_hz  # the table's time[1] - time[0]
+    accel = np.abs(q[2:] - 2 * q[1:-1] + q[:-2]) / dt**2
+    speed = np.abs(q[1:-1] - q[:-2]) / dt
+    limit = robot.velocity_limit
+    bad = (speed > limit).any(axis=1) | (accel > joint_accel).any(axis=1)
+    if not bad.any():
+        return 0.0
+    ratios = np.maximum((accel / joint_accel).max(axis=1), ((speed / limit) ** 2).max(axis=1))
+    return float(ratios[bad].max())
+
+
+def retime_own(
+    robot: Robot, timed: TimedPiece, rate_hz: int, joint_accel: float, rounds: int = 10
+) -> tuple[TimedPiece, np.ndarray, PathPoints]:
+    """A piece re-timed as :func:`retime` would re-time it for the samples that are its own
+    (:func:`own_excess`), before the table exists: ``quadc compile`` does it piece by piece
+    as the planner settles them, so that the table's :func:`retime` has only the junctions
+    between pieces left to look at. Returns the piece timed, its sample times as they lie
+    between two others (:meth:`TimedPiece.on_grid`) and its path points there."""
+    for round_ in range(rounds + 1):
+        grid = timed.on_grid(rate_hz)
+        local = np.arange(round(grid.duration * rate_hz)) / rate_hz
+        points = timed.piece.evaluate(robot, grid.sigma_at(local))
+        ratio = own_excess(points.joints, rate_hz, robot, joint_accel)
+        if ratio == 0.0 or round_ == rounds:
+            break
+        timed = time_piece(
+            robot,
+            timed.piece,
+            joint_accel,
+            timed.scale * float(np.clip(RETIME_TARGET / ratio, *RETIME_SCALES)),
+            timed.base_accel,
+            timed.touchdown,
+        )
+    return timed, local, points
+
+
 def retime(
     robot: Robot,
     timed: list[TimedPiece],
@@ -536,9 +584,10 @@ def retime(
     differences (its own, and its neighbours' at a junction) are timed again with their
     accelerations scaled down by as much as the worst such sample is over
     (:data:`RETIME_TARGET`), until the samples keep the limits. ``cache``: path points
-    already evaluated, as :func:`sample` takes them.
+    already evaluated, as :func:`sample` takes them. A piece already re-timed on its own
+    (:func:`retime_own`) keeps its scale and is scaled from there.
     """
-    scales = [1.0] * len(timed)
+    scales = [t.scale for t in timed]
     timed = list(timed)
     cache = {} if cache is None else cache
     samples = sample(robot, timed, rate_hz, cache)
@@ -587,7 +636,9 @@ __all__ = [
     "limit_excess",
     "limit_ratios",
     "optimal_duration",
+    "own_excess",
     "retime",
+    "retime_own",
     "sample",
     "time_piece",
 ]

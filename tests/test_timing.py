@@ -18,7 +18,9 @@ from quadc.timing import (
     limit_excess,
     limit_ratios,
     optimal_duration,
+    own_excess,
     retime,
+    retime_own,
     sample,
     time_piece,
 )
@@ -246,3 +248,45 @@ def test_a_piece_is_stretched_to_whole_sample_periods_at_most_one_more():
     assert np.allclose(grid.times, timed.times * stretch) and grid.on_grid(rate) is grid
     t = np.linspace(0.0, timed.duration, 50)
     assert np.allclose(grid.sigma_at(t * stretch), timed.sigma_at(t), atol=1e-12)
+
+
+@pytest.mark.parametrize("name", ["doorsill_stairs", "stairs_slope"])
+def test_pieces_retimed_on_their_own_rows_give_the_table_the_whole_retime_gives(name):
+    # quadc compile re-times each piece for the samples that are its own as the planner
+    # settles it (retime_own); the table's retime then finds only the junctions left. Where
+    # only a piece's own samples break a limit (these missions: 2 pieces and 1), the table is
+    # the one the table's retime alone gives, bit for bit.
+    result = compiled(name)
+    robot, rate = result.robot, result.mission.rate_hz
+    accel = result.mission.limits.joint_accel
+    timed = [
+        time_piece(robot, t.piece, accel, base_accel=t.base_accel, touchdown=t.touchdown)
+        for t in result.samples.pieces
+    ]
+    whole = retime(robot, timed, rate, accel)
+    own = [retime_own(robot, t, rate, accel)[0] if t.duration > 0 else t for t in timed]
+    scaled = [k for k, t in enumerate(own) if t.scale < 1.0]
+    assert scaled and scaled == [k for k, t in enumerate(whole.pieces) if t.scale < 1.0]
+    for samples in (retime(robot, own, rate, accel), result.samples):
+        for field in ("time", "base", "pitch", "joints", "contacts", "body_contact"):
+            assert np.array_equal(getattr(samples, field), getattr(whole, field)), field
+        assert [t.scale for t in samples.pieces] == [t.scale for t in whole.pieces]
+
+
+def test_a_piece_retimed_on_its_own_rows_keeps_the_limits_there_and_the_table_keeps_them():
+    result = compiled("gap")
+    robot, rate = result.robot, result.mission.rate_hz
+    tighter = 0.9 * result.mission.limits.joint_accel  # the pieces are timed for 10 rad/s²
+    timed = [time_piece(robot, t.piece, tighter / 0.9) for t in result.samples.pieces]
+    own = [retime_own(robot, t, rate, tighter) for t in timed if t.duration > 0]
+    assert sum(t.scale < 1.0 for t, _, _ in own) > 5
+    for t, local, points in own:
+        assert own_excess(points.joints, rate, robot, tighter) == 0.0
+        stretched = t.on_grid(rate)
+        assert np.array_equal(
+            points.joints, t.piece.evaluate(robot, stretched.sigma_at(local)).joints
+        )
+        assert local.size == round(stretched.duration * rate)
+    # Junctions can still break a limit (here many do): the table's retime sees to them.
+    table = retime(robot, [t for t, _, _ in own], rate, tighter)
+    assert not limit_excess(table, robot, tighter).any()
