@@ -34,7 +34,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from functools import cached_property
+from functools import cache, cached_property
 
 import coal
 import numpy as np
@@ -243,11 +243,13 @@ def _axis(geom: RobotGeometry, g: int, where: Placement) -> tuple[np.ndarray, np
     return where.origin - half, where.origin + half
 
 
+@cache
 def _blocks(geom: RobotGeometry) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
     """Groups of self-collision pairs culled together: (shapes A, shapes B, pair indices).
 
     Leg against leg (whole legs), leg against the body (the leg without its hip, which the
-    body holds), and within a leg (the hip against the shank and foot).
+    body holds), and within a leg (the hip against the shank and foot). Worked out once per
+    geometry (the time law's process asks for them at every batch of samples).
     """
     pairs = geom.self_pairs
     leg_of = np.array([s.leg for s in geom.shapes])
