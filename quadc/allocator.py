@@ -21,8 +21,11 @@ import ctypes.util
 #: mallopt's parameters (glibc's malloc.h).
 M_TRIM_THRESHOLD = -1
 M_MMAP_THRESHOLD = -3
-#: Blocks up to this size come from the heap [bytes]: all a compile makes.
+#: Blocks up to this size come from the heap [bytes]: all a compile makes. glibc before 2.35
+#: refuses more than HEAP_MAX_SIZE / 2 (32 MiB on 64-bit; the mallopt manual's limit), which
+#: is then asked for instead.
 MMAP_THRESHOLD = 256 << 20
+MMAP_THRESHOLD_OLD_GLIBC = 32 << 20
 #: The free memory at the heap's top that stays with the process [bytes].
 TRIM_THRESHOLD = 1 << 30
 
@@ -39,10 +42,10 @@ def keep_freed_memory() -> bool:
         return False
     mallopt.argtypes = (ctypes.c_int, ctypes.c_int)
     mallopt.restype = ctypes.c_int
-    # mallopt returns 1 on success, 0 on error.
-    return bool(mallopt(M_MMAP_THRESHOLD, MMAP_THRESHOLD)) and bool(
-        mallopt(M_TRIM_THRESHOLD, TRIM_THRESHOLD)
-    )
+    # mallopt returns 1 on success, 0 on error; each threshold is set on its own.
+    mmap = any(mallopt(M_MMAP_THRESHOLD, v) for v in (MMAP_THRESHOLD, MMAP_THRESHOLD_OLD_GLIBC))
+    trim = bool(mallopt(M_TRIM_THRESHOLD, TRIM_THRESHOLD))
+    return mmap and trim
 
 
 __all__ = ["keep_freed_memory"]
