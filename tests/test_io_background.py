@@ -321,10 +321,38 @@ def test_a_stream_whose_result_fails_does_not_do_the_work_after_it(tmp_path):
     stream = Stream(_Collect(fail_at=1), after=lambda result: ran.write_bytes(b""))
     for k in range(3):
         stream.add(k)
+    # The child fails at item 1 and hands over its error at once, without waiting for the
+    # end: given time, it would have done the work after it by now.
+    time.sleep(1.0)
+    assert not ran.exists()
     with pytest.raises(TableError, match="item 1 is bad"):
         stream.result()
     assert stream._process is not None and not stream._process.is_alive()
     assert not ran.exists()
+
+
+@pytest.mark.parametrize("fork", [True, False])
+def test_a_streams_work_after_its_result_is_taken_once_and_only_after_it(fork):
+    stream = Stream(_Collect(), fork=fork, after=lambda result: b"later")
+    stream.add(0)
+    with pytest.raises(RuntimeError, match="result is not taken yet"):
+        stream.later()
+    stream.result()
+    with pytest.raises(RuntimeError, match="result was taken already"):
+        stream.result()
+    assert stream.later() == b"later"
+    with pytest.raises(RuntimeError, match="work after its result was taken already"):
+        stream.later()
+    stream.cancel()
+
+
+def test_a_stream_whose_process_dies_after_its_result_says_so():
+    stream = Stream(_Collect(), after=lambda result: os._exit(5))
+    stream.add(0)
+    assert stream.result()[1] == [(0, 0)]  # the result came
+    with pytest.raises(RuntimeError, match=r"ended after handing over its result.*exit code 5"):
+        stream.later()
+    assert stream._process is not None and not stream._process.is_alive()
 
 
 def test_a_streams_work_after_its_result_stops_when_cancelled():
@@ -342,3 +370,16 @@ def test_a_stream_without_work_after_its_result_has_no_later():
     stream.result()
     with pytest.raises(RuntimeError, match="no work after its result"):
         stream.later()
+
+
+def test_a_streams_error_is_raised_even_when_the_items_after_it_could_not_be_sent():
+    # The child fails at item 2 and goes; the next items, larger than the pipe holds, cannot
+    # be written. Its error is the cause, and it is what comes back.
+    stream = Stream(_Collect(fail_at=2))
+    for k in range(20):
+        stream.add(bytes([k]) * (1 << 18))
+    time.sleep(0.5)
+    with pytest.raises(TableError, match="item 2 is bad"):
+        stream.result()
+    assert stream._failure is not None  # the sender did fail
+    assert stream._process is not None and not stream._process.is_alive()

@@ -40,10 +40,15 @@ def _portable(err: Exception) -> Exception:
 T = TypeVar("T")
 
 
+def _exit_code(process: Any) -> object:
+    """The exit code of a child whose pipe has ended."""
+    process.join(timeout=5.0)  # its pipe closes as it exits: its exit code comes a moment later
+    return process.exitcode
+
+
 def _ended_without_result(process: Any) -> str:
     """What to say of a child whose pipe ended before its result came."""
-    process.join(timeout=5.0)  # its pipe closes as it exits: its exit code comes a moment later
-    return f"the background process ended without a result (exit code {process.exitcode})"
+    return f"the background process ended without a result (exit code {_exit_code(process)})"
 
 
 def _run(send: Connection, jobs: dict[str, Callable[[], object]]) -> None:
@@ -282,6 +287,9 @@ class Stream:
         self._consumer = consumer
         self._after = after
         self._value: Any = None
+        #: Where the stream is: "open" (items go in), "result" (its result taken, the work
+        #: after it to come), "done".
+        self._state = "open"
         self._items: list[Any] = []
         self._process = None
         self._spill: str | None = None
@@ -346,6 +354,9 @@ class Stream:
             whatever the consumer raised; RuntimeError if the child process died or an
             item could not be sent.
         """
+        if self._state != "open":
+            raise RuntimeError("this Stream's result was taken already")
+        self._state = "result"
         if self._process is None:
             self._value = self._consumer.finish()
             return self._value
@@ -353,10 +364,8 @@ class Stream:
             self._queue.put(pickle.dumps(_End()))
             self._queue.put(None)
             self._sender.join()
-            if self._failure is not None:
-                raise RuntimeError(
-                    f"an item could not be handed to the background process: {self._failure}"
-                ) from self._failure
+            # Where an item could not be sent, the child has most likely failed on an
+            # earlier one and gone: its error, if it sent it, is the one to raise.
             self._send.close()
             try:
                 spilled = self._receive.recv()
@@ -372,6 +381,8 @@ class Stream:
                 else:
                     data, buffers = _unframe(memoryview(self._receive.recv_bytes()))
             except EOFError:
+                if self._failure is not None:
+                    raise self._not_handed() from self._failure
                 raise RuntimeError(_ended_without_result(self._process)) from None
         except BaseException:
             self.cancel()  # Ctrl-C or an error here: the child's work is not wanted
@@ -383,7 +394,15 @@ class Stream:
         if not ok:
             self.cancel()
             raise value
+        if self._failure is not None:  # not seen: a child finishes only with every item
+            self.cancel()
+            raise self._not_handed() from self._failure
         return value
+
+    def _not_handed(self) -> RuntimeError:
+        return RuntimeError(
+            f"an item could not be handed to the background process: {self._failure}"
+        )
 
     def later(self) -> Any:
         """``after``'s result, once :meth:`result` has been taken.
@@ -393,13 +412,23 @@ class Stream:
         """
         if self._after is None:
             raise RuntimeError("this Stream has no work after its result")
+        if self._state != "result":
+            raise RuntimeError(
+                "this Stream's result is not taken yet"
+                if self._state == "open"
+                else "this Stream's work after its result was taken already"
+            )
+        self._state = "done"
         if self._process is None:
             return self._after(self._value)
         try:
             try:
                 ok, value = pickle.loads(self._receive.recv_bytes())
             except EOFError:
-                raise RuntimeError(_ended_without_result(self._process)) from None
+                raise RuntimeError(
+                    "the background process ended after handing over its result, before "
+                    f"the work after it was done (exit code {_exit_code(self._process)})"
+                ) from None
         except BaseException:
             self.cancel()
             raise
