@@ -9,6 +9,7 @@ the same checker as ``quadc check``. The caller decides what to do with a table 
 from __future__ import annotations
 
 import functools
+import weakref
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -98,6 +99,9 @@ class Encoded:
         self._made = dict(made)
         self._cancels = cancels
         self._cancelled = False
+        # Files nobody takes are stopped when their handle goes: a process encoding one
+        # would otherwise wait to hand it over for as long as the program runs.
+        weakref.finalize(self, _cancel_all, cancels)
 
     @property
     def names(self) -> tuple[str, ...]:
@@ -119,8 +123,12 @@ class Encoded:
     def cancel(self) -> None:
         """Stop what is still being made; nothing of it is left running."""
         self._cancelled = True
-        for cancel in self._cancels:
-            cancel()
+        _cancel_all(self._cancels)
+
+
+def _cancel_all(cancels: tuple[Callable[[], None], ...]) -> None:
+    for cancel in cancels:
+        cancel()
 
 
 def _taken(encoding: Encoding, name: str) -> bytes:
@@ -444,7 +452,13 @@ class TimeLaw:
             else p
             for p in parts
         ]
-        return samples, {name: join_rows([v[name] for v in values]) for name in values[0]}
+        given = {name: join_rows([v[name] for v in values]) for name in values[0]}
+        # What was kept to make them goes (in quadc compile's time-law process, the memory
+        # the MCAP is then encoded in).
+        self.points.clear()
+        self._parts.clear()
+        self._batches.clear()
+        return samples, given
 
 
 def _same_rows(
@@ -565,29 +579,26 @@ def compile_mission(
     except BaseException:
         law.cancel()
         raise
-    try:
-        samples, given = law.result()
-    except BaseException:
-        law.cancel()
-        raise
-    trajectory = table_of(samples, meta)
     made: dict[str, Callable[[], bytes]] = {}
     cancels: list[Callable[[], None]] = [law.cancel]
-    for name, encoder in encoders.items():
-        encode = functools.partial(encoder, trajectory, robot)
-        if name == first:
-            made[name] = law.later
-        elif fork:
-            encoding = Encoding({name: encode})
-            made[name] = functools.partial(_taken, encoding, name)
-            cancels.append(encoding.cancel)
-        else:
-            made[name] = encode
-    files = Encoded(made, tuple(cancels))
     try:
+        samples, given = law.result()
+        trajectory = table_of(samples, meta)
+        for name, encoder in encoders.items():
+            encode = functools.partial(encoder, trajectory, robot)
+            if name == first:
+                made[name] = law.later
+            elif fork:
+                encoding = Encoding({name: encode})
+                made[name] = functools.partial(_taken, encoding, name)
+                cancels.append(encoding.cancel)
+            else:
+                made[name] = encode
+        files = Encoded(made, tuple(cancels))
         report = run_checks(trajectory, terrain, robot, mission.limits, given=given)
-    except BaseException:
-        files.cancel()
+    except BaseException:  # Ctrl-C, a failed fork, an error: nothing of it is left running
+        for cancel in cancels:
+            cancel()
         raise
     if not report.ok:
         files.cancel()

@@ -10,11 +10,13 @@ import numpy as np
 import pytest
 
 from quadc.check import run_checks
+from quadc.check.context import take_rows
 from quadc.compiler import compile_mission
-from quadc.exceptions import CapabilityError
+from quadc.exceptions import CapabilityError, TableError
 from quadc.gaits import crawling
 from quadc.gaits.builder import REPLAY_CREEP, GaitBuilder, GaitError
 from quadc.gaits.climbing import EDGE_MARGIN
+from quadc.gaits.motion import PathPoints
 from quadc.gaits.transitions import SPREAD
 from quadc.io.csv import csv_bytes, parse_csv
 from quadc.mission import parse_mission
@@ -387,8 +389,16 @@ def test_the_time_law_done_in_another_process_meanwhile_gives_the_same_table(mon
     def where(trajectory, robot):
         return b"%d %d" % (os.getpid(), trajectory.n)
 
+    streams = []
+
+    class Kept(compiler.Stream):
+        def __init__(self, *args, **kwargs):
+            super().__init__(*args, **kwargs)
+            streams.append(self)
+
     reference = compiled("sand_stones")
     monkeypatch.setattr(compiler, "build_pieces", keep)
+    monkeypatch.setattr(compiler, "Stream", Kept)
     encoders = {"pid": where, "csv": lambda trajectory, robot: csv_bytes(trajectory)}
     forked = compile_mission(reference.mission, encoders=encoders, fork=True)
     assert csv_bytes(forked.trajectory) == csv_bytes(reference.trajectory)
@@ -397,7 +407,8 @@ def test_the_time_law_done_in_another_process_meanwhile_gives_the_same_table(mon
     files = forked.files.result()
     assert list(files) == ["pid", "csv"] and files["csv"] == csv_bytes(reference.trajectory)
     pid, rows = map(int, files["pid"].split())
-    assert pid not in (os.getpid(), 0) and rows == reference.trajectory.n
+    (stream,) = streams
+    assert pid == stream._process.pid and rows == reference.trajectory.n
     assert multiprocessing.active_children() == []
     assert forked.report.ok and forked.samples.bound == reference.samples.bound
     # The checks' costliest quantities were computed there too, piece by piece: the same
@@ -410,6 +421,23 @@ def test_the_time_law_done_in_another_process_meanwhile_gives_the_same_table(mon
     assert builder._settled == len(builder.pieces)  # every piece was handed over
     mine = {id(p) for p in builder.pieces}
     assert all(id(t.piece) in mine for t in forked.samples.pieces)
+
+
+@pytest.mark.parametrize("failing", ["first", "second"])
+def test_an_encoder_that_fails_raises_its_error_and_leaves_nothing_running(failing):
+    def bad(trajectory, robot):
+        raise TableError("gap.csv", "cannot encode")
+
+    def good(trajectory, robot):
+        return b"x"
+
+    encoders = {"first": good, "second": good}
+    encoders[failing] = bad
+    result = compile_mission(compiled("gap").mission, encoders=encoders, fork=True)
+    assert result.report.ok
+    with pytest.raises(TableError, match="cannot encode"):
+        result.files.result()
+    assert multiprocessing.active_children() == []
 
 
 def test_without_fork_the_files_are_encoded_here_when_taken():
@@ -695,5 +723,19 @@ def test_the_time_law_gives_the_check_quantities_of_the_whole_table_whatever_its
     )
     assert np.array_equal(given["terrain_distances"].distance, whole["terrain_distances"].distance)
     assert np.array_equal(given["self_distances"].least, whole["self_distances"].least)
-    one = law._quantities([(law._parts[id(pieces[3])][0], *law._parts[id(pieces[3])][1:3])])
-    assert one["statics"].solved.shape[0] == law._parts[id(pieces[3])][0].joints.shape[0]
+    # What was kept to make them is let go (the time-law process encodes the MCAP next).
+    assert not law.points and not law._parts and not law._batches
+    rows = samples.piece_rows()[3]
+    for asked in (rows, slice(rows.start, rows.start + 1)):
+        points = PathPoints(
+            samples.base[asked],
+            samples.pitch[asked],
+            samples.joints[asked],
+            samples.contacts[asked],
+            samples.body_contact[asked],
+        )
+        one = law._quantities([(points, samples.configuration[asked], samples.gait[asked])])
+        assert one["statics"].solved.shape[0] == points.joints.shape[0]
+        assert np.array_equal(
+            one["terrain_distances"].distance, take_rows(whole["terrain_distances"], asked).distance
+        )
