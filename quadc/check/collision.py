@@ -32,9 +32,10 @@ that it is a lower bound, at most :data:`CLEARANCE_CAP`.
 
 from __future__ import annotations
 
+import weakref
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from functools import cache, cached_property
+from functools import cached_property
 
 import coal
 import numpy as np
@@ -243,14 +244,26 @@ def _axis(geom: RobotGeometry, g: int, where: Placement) -> tuple[np.ndarray, np
     return where.origin - half, where.origin + half
 
 
-@cache
-def _blocks(geom: RobotGeometry) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
-    """Groups of self-collision pairs culled together: (shapes A, shapes B, pair indices).
+_Blocks = list[tuple[np.ndarray, np.ndarray, np.ndarray]]
+#: :func:`_blocks` of each geometry in use (the time law's process asks for them at every
+#: batch of samples).
+_BLOCKS: weakref.WeakKeyDictionary[RobotGeometry, _Blocks] = weakref.WeakKeyDictionary()
+
+
+def _blocks(geom: RobotGeometry) -> _Blocks:
+    """Groups of self-collision pairs culled together: (shapes A, shapes B, pair indices),
+    worked out once per geometry.
 
     Leg against leg (whole legs), leg against the body (the leg without its hip, which the
-    body holds), and within a leg (the hip against the shank and foot). Worked out once per
-    geometry (the time law's process asks for them at every batch of samples).
+    body holds), and within a leg (the hip against the shank and foot).
     """
+    blocks = _BLOCKS.get(geom)
+    if blocks is None:
+        blocks = _BLOCKS[geom] = _group_pairs(geom)
+    return blocks
+
+
+def _group_pairs(geom: RobotGeometry) -> _Blocks:
     pairs = geom.self_pairs
     leg_of = np.array([s.leg for s in geom.shapes])
     part_of = np.array([s.part for s in geom.shapes])
