@@ -524,9 +524,10 @@ RETIME_SCALES = (0.6, 0.95)
 
 def own_excess(joints: np.ndarray, rate_hz: int, robot: Robot, joint_accel: float) -> float:
     """The worst ratio (:func:`limit_ratios`) of the samples of a piece ``joints`` (n, 12)
-    that break a limit (:func:`limit_excess`) by differences of the piece's own samples
-    alone (its rows 1 to n - 2, which the table's differences take from no other piece),
-    or 0.0 if none does: the same figures as :func:`retime` finds for those rows."""
+    that break a limit (:func:`limit_excess`), among its rows 1 to n - 2, or 0.0 if none
+    does. Those are the rows that :func:`retime` blames on this piece alone (a breaking row
+    blames the pieces of the rows beside it too) and whose differences it takes from this
+    piece's samples alone: the same figures as it finds for them."""
     q = joints
     if q.shape[0] < 3:
         return 0.0
@@ -544,11 +545,15 @@ def own_excess(joints: np.ndarray, rate_hz: int, robot: Robot, joint_accel: floa
 def retime_own(
     robot: Robot, timed: TimedPiece, rate_hz: int, joint_accel: float, rounds: int = 10
 ) -> tuple[TimedPiece, np.ndarray, PathPoints]:
-    """A piece re-timed as :func:`retime` would re-time it for the samples that are its own
+    """A piece re-timed by :func:`retime`'s rule for the samples that are its own
     (:func:`own_excess`), before the table exists: ``quadc compile`` does it piece by piece
     as the planner settles them, so that the table's :func:`retime` has only the junctions
-    between pieces left to look at. Returns the piece timed, its sample times as they lie
-    between two others (:meth:`TimedPiece.on_grid`) and its path points there."""
+    between pieces left to look at. Where only such samples break a limit, the table is the
+    one :func:`retime` alone gives, bit for bit; where a junction breaks too, :func:`retime`
+    scales the piece further from the scale it has here (by the junction's own ratio, not
+    the worst of both at once, and in rounds of its own). Returns the piece timed, its
+    sample times as they lie between two others (:meth:`TimedPiece.on_grid`) and its path
+    points there."""
     for round_ in range(rounds + 1):
         grid = timed.on_grid(rate_hz)
         local = np.arange(round(grid.duration * rate_hz)) / rate_hz
