@@ -43,12 +43,15 @@ import os
 from collections.abc import Iterator
 from dataclasses import dataclass
 from functools import lru_cache
+from typing import TYPE_CHECKING
 
-import casadi as ca
 import numpy as np
 
 from quadc.check import kernels
 from quadc.robot import LEGS, Kinematics, Robot, cross
+
+if TYPE_CHECKING:
+    import casadi as ca
 
 N_CONTACTS = 8  # 4 feet (LEGS order) then 4 wheels
 CONTACT_NAMES: tuple[str, ...] = (*LEGS, *(f"{leg}_WHEEL" for leg in LEGS))
@@ -238,6 +241,11 @@ class _Conic:
 @lru_cache(maxsize=256)
 def _conic(layout: _Layout, batch: int) -> _Conic:
     """The qpOASES solver of a layout, mapped over ``batch`` instances (built once)."""
+    # CasADi is imported where a QP is first solved: ``quadc compile``'s planner process,
+    # whose check is given the statics (compiler.TimeLaw), never does, and its start-up is
+    # 20 ms shorter.
+    import casadi as ca
+
     with _quiet_stdout():
         solver = ca.conic(
             "statics",
