@@ -490,24 +490,36 @@ def limit_ratios(samples: Samples, robot: Robot, joint_accel: float) -> np.ndarr
     The same finite differences as the checker: speed |Δq|/dt, acceleration (q₊ − 2q + q₋)/dt²
     with the robot at rest before the first and after the last row.
     """
-    speed, accel = _differences(samples)
-    return np.maximum(
-        (accel / joint_accel).max(axis=1), ((speed / robot.velocity_limit) ** 2).max(axis=1)
-    )
+    return _ratios(*_differences(samples), robot, joint_accel)
 
 
 def limit_excess(samples: Samples, robot: Robot, joint_accel: float) -> np.ndarray:
     """Samples (N,) at which the sampled joints exceed the speed or acceleration limits
     (the differences of :func:`limit_ratios`)."""
-    speed, accel = _differences(samples)
+    return _breaks(*_differences(samples), robot, joint_accel)
+
+
+def _ratios(speed: np.ndarray, accel: np.ndarray, robot: Robot, joint_accel: float) -> np.ndarray:
+    """:func:`limit_ratios` of rows of differences (:func:`_joint_differences`)."""
+    return np.maximum(
+        (accel / joint_accel).max(axis=1), ((speed / robot.velocity_limit) ** 2).max(axis=1)
+    )
+
+
+def _breaks(speed: np.ndarray, accel: np.ndarray, robot: Robot, joint_accel: float) -> np.ndarray:
+    """:func:`limit_excess` of rows of differences (:func:`_joint_differences`)."""
     too_fast = (speed > robot.velocity_limit).any(axis=1)
     return np.asarray(too_fast | (accel > joint_accel).any(axis=1))
 
 
 def _differences(samples: Samples) -> tuple[np.ndarray, np.ndarray]:
     """|speed| and |acceleration| (N, 12) of the sampled joints, as the checker takes them."""
-    q = samples.joints
-    dt = float(samples.time[1] - samples.time[0])
+    return _joint_differences(samples.joints, float(samples.time[1] - samples.time[0]))
+
+
+def _joint_differences(q: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """|speed| and |acceleration| (N, 12) of joints ``q`` sampled every ``dt``, at rest before
+    the first and after the last row."""
     padded = np.concatenate([q[:1], q, q[-1:]])
     accel = np.abs(padded[2:] - 2 * padded[1:-1] + padded[:-2]) / dt**2
     speed = np.zeros_like(q)
@@ -528,18 +540,14 @@ def own_excess(joints: np.ndarray, rate_hz: int, robot: Robot, joint_accel: floa
     does. Those are the rows that :func:`retime` blames on this piece alone (a breaking row
     blames the pieces of the rows beside it too) and whose differences it takes from this
     piece's samples alone: the same figures as it finds for them."""
-    q = joints
-    if q.shape[0] < 3:
+    if joints.shape[0] < 3:
         return 0.0
-    dt = 1.0 / rate_hz  # the table's time[1] - time[0]
-    accel = np.abs(q[2:] - 2 * q[1:-1] + q[:-2]) / dt**2
-    speed = np.abs(q[1:-1] - q[:-2]) / dt
-    limit = robot.velocity_limit
-    bad = (speed > limit).any(axis=1) | (accel > joint_accel).any(axis=1)
+    # The table's time[1] - time[0] is 1 / rate_hz; rows 0 and n - 1 take the rest padding.
+    speed, accel = (d[1:-1] for d in _joint_differences(joints, 1.0 / rate_hz))
+    bad = _breaks(speed, accel, robot, joint_accel)
     if not bad.any():
         return 0.0
-    ratios = np.maximum((accel / joint_accel).max(axis=1), ((speed / limit) ** 2).max(axis=1))
-    return float(ratios[bad].max())
+    return float(_ratios(speed[bad], accel[bad], robot, joint_accel).max())
 
 
 def retime_own(
