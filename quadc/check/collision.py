@@ -360,24 +360,43 @@ def pair_gaps(
         out[p] = pair_bounds(geom, i, j, placed[i], placed[j], np.full(n, -np.inf), cutoff)
     which, rows = np.nonzero(out < cutoff)  # (pair, sample) within the cutoff
     if rows.size:
-        # As _pair_distances gathers them: the placements stacked shape-major, then taken by
-        # (shape, sample).
         shapes = list(placed)
         slot = {g: k for k, g in enumerate(shapes)}
-        rotations = np.stack([placed[g].rotation for g in shapes])  # (G, n, 3, 3)
-        origins = np.stack([placed[g].origin for g in shapes])  # (G, n, 3)
         pair_shapes = np.array(pairs, dtype=int).reshape(-1, 2)[which]
         first, second = pair_shapes[:, 0], pair_shapes[:, 1]
-        at_first = np.array([slot[g] for g in first.tolist()], dtype=int)
-        at_second = np.array([slot[g] for g in second.tolist()], dtype=int)
-        out[which, rows] = pair_distances(
+        out[which, rows] = _distances_at(
             geom,
             first,
             second,
-            Placement(rotations[at_first, rows], origins[at_first, rows]),
-            Placement(rotations[at_second, rows], origins[at_second, rows]),
+            [placed[g] for g in shapes],
+            np.array([slot[g] for g in first.tolist()], dtype=int),
+            np.array([slot[g] for g in second.tolist()], dtype=int),
+            rows,
         )
     return out
+
+
+def _distances_at(
+    geom: RobotGeometry,
+    first: np.ndarray,
+    second: np.ndarray,
+    placements: Sequence[Placement],
+    at_first: np.ndarray,
+    at_second: np.ndarray,
+    rows: np.ndarray,
+) -> np.ndarray:
+    """Exact distances (m,) of shapes ``first[k]`` and ``second[k]`` (:func:`pair_distances`)
+    at sample ``rows[k]``, their placements ``placements[at_first[k]]`` and
+    ``placements[at_second[k]]``: stacked shape-major, then taken by (shape, sample)."""
+    rotations = np.stack([p.rotation for p in placements])  # (G, N, 3, 3)
+    origins = np.stack([p.origin for p in placements])  # (G, N, 3)
+    return pair_distances(
+        geom,
+        first,
+        second,
+        Placement(rotations[at_first, rows], origins[at_first, rows]),
+        Placement(rotations[at_second, rows], origins[at_second, rows]),
+    )
 
 
 def pair_distances(
@@ -449,15 +468,7 @@ def _pair_distances(ctx: CheckContext) -> np.ndarray:
     cols, rows = np.nonzero(out < cutoff)
     if rows.size:
         first, second = pairs[cols, 0], pairs[cols, 1]
-        rotations = np.stack([p.rotation for p in poses])  # (G, N, 3, 3)
-        origins = np.stack([p.origin for p in poses])  # (G, N, 3)
-        out[cols, rows] = pair_distances(
-            geom,
-            first,
-            second,
-            Placement(rotations[first, rows], origins[first, rows]),
-            Placement(rotations[second, rows], origins[second, rows]),
-        )
+        out[cols, rows] = _distances_at(geom, first, second, poses, first, second, rows)
     return np.minimum(out, CLEARANCE_CAP).T
 
 
