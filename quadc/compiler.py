@@ -597,8 +597,7 @@ def compile_mission(
         files = Encoded(made, tuple(cancels))
         report = run_checks(trajectory, terrain, robot, mission.limits, given=given)
     except BaseException:  # Ctrl-C, a failed fork, an error: nothing of it is left running
-        for cancel in cancels:
-            cancel()
+        _cancel_all(tuple(cancels))
         raise
     if not report.ok:
         files.cancel()
