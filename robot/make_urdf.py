@@ -45,7 +45,7 @@ WHEEL_MASS = 0.25  # [kg]
 WHEEL_RADIUS = 0.05  # [m]
 WHEEL_WIDTH = 0.03  # [m]
 WHEEL_X = 0.22  # wheels at x = ±WHEEL_X [m]
-WHEEL_Y = 0.06  # wheels at y = ±WHEEL_Y [m]
+WHEEL_Y = 0.065  # wheels at y = ±WHEEL_Y [m]: as far out as the thighs leave room for (README)
 WHEEL_DROP = 0.06  # wheel centre below the body's underside [m]
 ACTIVE_WHEELS = ("LH", "RH")  # two active (driven) wheels, two passive, Table I / §II
 DEAD_ZONE_DEG = 30.0  # 360 - 330

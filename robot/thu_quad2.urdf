@@ -403,7 +403,7 @@
   <joint name="LF_WHEEL_JOINT" type="fixed">
     <parent link="base"/>
     <child link="LF_WHEEL"/>
-    <origin xyz="0.22 0.06 -0.12" rpy="0 0 0"/>
+    <origin xyz="0.22 0.065 -0.12" rpy="0 0 0"/>
   </joint>
   <link name="LF_WHEEL">
     <inertial>
@@ -425,7 +425,7 @@
   <joint name="RF_WHEEL_JOINT" type="fixed">
     <parent link="base"/>
     <child link="RF_WHEEL"/>
-    <origin xyz="0.22 -0.06 -0.12" rpy="0 0 0"/>
+    <origin xyz="0.22 -0.065 -0.12" rpy="0 0 0"/>
   </joint>
   <link name="RF_WHEEL">
     <inertial>
@@ -447,7 +447,7 @@
   <joint name="LH_WHEEL_JOINT" type="fixed">
     <parent link="base"/>
     <child link="LH_WHEEL"/>
-    <origin xyz="-0.22 0.06 -0.12" rpy="0 0 0"/>
+    <origin xyz="-0.22 0.065 -0.12" rpy="0 0 0"/>
   </joint>
   <link name="LH_WHEEL">
     <inertial>
@@ -469,7 +469,7 @@
   <joint name="RH_WHEEL_JOINT" type="fixed">
     <parent link="base"/>
     <child link="RH_WHEEL"/>
-    <origin xyz="-0.22 -0.06 -0.12" rpy="0 0 0"/>
+    <origin xyz="-0.22 -0.065 -0.12" rpy="0 0 0"/>
   </joint>
   <link name="RH_WHEEL">
     <inertial>

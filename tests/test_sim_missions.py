@@ -162,9 +162,6 @@ FOUND_IN_PHYSICS = {
         "{type: slope, length: 1.379, angle_deg: 12.48}",
         "{type: sand, length: 1.186, height: 0.098, sink: 0.03}",
     ),
-    # 1 m of a 3° slope down, then 9 m of flat, knees forward all the way: the body ended 17.9
-    # cm ahead of its plan (goal +0.176 m). Knees forward turn backward on a long flat now
-    # (compiler.LONG_FLAT): 0.060 m.
     # Four stairs down and 1.5 m of flat, knees forward: the body came to the stones case
     # 5.3 cm ahead of its plan, and going down onto its wheels, then moving its feet out, both
     # front shanks met the case's stones and wall, on both layouts (seed 18). The robot now
@@ -174,6 +171,17 @@ FOUND_IN_PHYSICS = {
         "{type: stairs, steps: 4, rise: -0.068, run: 0.203}",
         "{type: stones, length: 1.454, height: 0.048, stone_size: 0.037, seed: 382}",
     ),
+    # Stones up to 3.3 cm in an 8 cm case, on this layout (bench/stones_physics.py): the body
+    # rested on stones higher than planned, the feet placed from it lifted it less, and the
+    # crawl fell 0.5 m behind its plan; the robot stood up on the case's end and fell
+    # (t = 93 s). With the wheels 0.065 m off the centre line instead of 0.06 (a wider
+    # rectangle to rest on, robot/README.md) it keeps within 5.4 cm of its plan.
+    "a_crawl_that_stalled_on_tall_stones": _course(
+        "{type: stones, length: 1.339, height: 0.079, stone_size: 0.033, seed: 375}"
+    ),
+    # 1 m of a 3° slope down, then 9 m of flat, knees forward all the way: the body ended 17.9
+    # cm ahead of its plan (goal +0.176 m). Knees forward turn backward on a long flat now
+    # (compiler.LONG_FLAT): 0.060 m.
     "a_long_flat_after_a_slope_down": (
         "schema_version: 1\nterrain:\n  - {type: flat, length: 1.0}\n"
         "  - {type: slope, length: 1.0, angle_deg: -3}\n  - {type: flat, length: 9.0}\n"
