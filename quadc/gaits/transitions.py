@@ -527,7 +527,8 @@ def resting_poses(b: GaitBuilder, x: np.ndarray) -> tuple[np.ndarray, np.ndarray
     Each pair of wheels rests its rims on the ground under it (on a corner, over an edge),
     looked for where the wheels are once the body has pitched (a few centimetres from where
     they would be level): a fixed point, found by iterating to a micro-radian. NaN where one
-    pair of wheels would hang over a gap: the body cannot rest there.
+    pair of wheels would hang over a gap, or where no pitch comes to rest (a wheel at an
+    edge tips over it and back as the body pitches): the body cannot rest there.
     """
     x = np.asarray(x, dtype=float)
     wheels = b.robot.wheel_in_base
@@ -555,6 +556,9 @@ def resting_poses(b: GaitBuilder, x: np.ndarray) -> tuple[np.ndarray, np.ndarray
             break
         # Damped: a wheel beside an edge moves as the body pitches.
         pitch = np.where(going, 0.5 * (pitch + new), pitch)
+    # Where no pitch comes to rest (a wheel at an edge tips over it and back as the body
+    # pitches) there is no rest, as over a gap.
+    hangs |= going
     hf, hh = supports(pitch)
     # The rims' lowest points are hf, hh: the wheels' centres are a radius above them, and the
     # base is the centres' offset, turned by the pitch, above those.
@@ -567,13 +571,14 @@ def resting_pose(b: GaitBuilder, x: float, where: str = "") -> tuple[float, floa
     """Base height and pitch of the body resting on its wheels with its centre at x.
 
     Raises:
-        GaitError: a pair of wheels would hang over a gap there.
+        GaitError: a pair of wheels would hang over a gap there, or tip over an edge.
     """
     z, pitch = resting_poses(b, np.array([x]))
     if not np.isfinite(pitch[0]):
         raise GaitError(
             where or f"x = {x:.3f} m",
-            "the body cannot rest on its wheels here: a pair of them would hang over a gap",
+            "the body cannot rest on its wheels here: a pair of them would hang over a gap "
+            "or tip over an edge",
         )
     return float(z[0]), float(pitch[0])
 
