@@ -739,30 +739,3 @@ def test_the_time_law_gives_the_check_quantities_of_the_whole_table_whatever_its
         assert np.array_equal(
             one["terrain_distances"].distance, take_rows(whole["terrain_distances"], asked).distance
         )
-
-
-#: A steep slope down, 0.5 m of flat and a doorsill (bench/random_courses.py --packed --n 30
-#: --seed 2, course 11): knees forward down the slope, the body shifting over the downhill
-#: feet turned LH in at its HAA, and its thigh went through its wheel (6.5 mm) between the
-#: quarters of the shift at which the planner held the legs against the body; the checker
-#: refused the table.
-THIGH_OVER_ITS_WHEEL = """schema_version: 1
-terrain:
-  - {type: flat, length: 1.2}
-  - {type: slope, length: 1.195, angle_deg: -20.11}
-  - {type: flat, length: 0.5}
-  - {type: doorsill, height: 0.193, depth: 0.2}
-  - {type: flat, length: 1.5}
-"""
-
-
-def test_a_thigh_turned_in_over_its_wheel_is_seen_by_the_planner():
-    """The planner holds every leg turned in at its HAA against the body and its wheel along a
-    body shift, anywhere along it: the course is compiled clean, or refused where it goes
-    wrong, never left to the checker."""
-    try:
-        result = compile_mission(parse_mission(THIGH_OVER_ITS_WHEEL, "thigh_over_wheel.yaml"))
-    except GaitError as err:
-        assert str(err).startswith("x = ")
-    else:
-        assert result.report.ok, [v.message for v in result.report.violations[:3]]

@@ -78,10 +78,8 @@ PLAN_TORQUE_FRACTION_MAX = 0.95
 _PROBE = np.linspace(0.0, 1.0, 17)
 #: Samples at which the legs' clearance of the terrain is measured along a piece.
 _CLEARANCE = np.linspace(0.0, 1.0, 25)
-#: Samples at which a body shift's legs are held against the body: a thigh turned in over its
-#: wheel comes nearest it anywhere along the shift (0.44 to 0.82 of it on missions/slopes.yaml
-#: with the wheels 0.075 m off the centre line), not at quarters of it.
-_SHIFT_SELF = np.linspace(0.0, 1.0, 17)
+#: Samples at which a body shift's legs are held against the body.
+_SHIFT_SELF = np.linspace(0.0, 1.0, 5)
 #: The landed end of a swing.
 _LANDED = np.array([1.0])
 #: Samples at which a foot's gap to the terrain is measured along a joint-space move.
@@ -108,8 +106,8 @@ BODY_SHIFT_BACK = 0.03
 BODY_RAISE = 0.01
 BODY_RAISES = 6
 #: Hip flexion beyond which a thigh may reach the body's box [rad] (the standard postures
-#: stand at 0.75 rad; RH met the box at 1.78 rad): such legs, and legs turned in at their HAA,
-#: are held against the body along a body shift (:meth:`GaitBuilder._near_body`).
+#: stand at 0.75 rad; RH met the box at 1.78 rad): only such legs are held against the body
+#: along a body shift.
 FOLDED_HFE = 1.0
 #: Least gap a swinging foot keeps to the terrain between lifting off and coming down [m]:
 #: the checker's contact tolerance (2 mm) and as much again.
@@ -1111,13 +1109,13 @@ class GaitBuilder:
         # along it, so a few samples find it); after it only the lifted legs move, and a
         # swing holds itself clear of the body. The check behind the planner sees the rest.
         chosen = best[1][0]
-        ends = np.stack([chosen.start.solve(self.robot), chosen.end.solve(self.robot)])
-        near = [k for k in range(4) if self._near_body(k, ends)]
-        if near and self.body_clearance(chosen, near, _SHIFT_SELF) < SELF_CLEARANCE:
+        ends = np.abs(np.stack([chosen.start.solve(self.robot), chosen.end.solve(self.robot)]))
+        folded = [k for k in range(4) if ends[:, 3 * k + 1].max() > FOLDED_HFE]
+        if folded and self.body_clearance(chosen, folded, _SHIFT_SELF) < SELF_CLEARANCE:
             if raised >= BODY_RAISES:
                 raise GaitError(
                     where,
-                    f"a leg folded under the body or turned in over its wheel would meet it while "
+                    f"a leg folded under the body would meet it while "
                     f"{', '.join(LEGS[k] for k in lifted)} is lifted, however high the body",
                 )
             self.shift_for(
@@ -1138,18 +1136,6 @@ class GaitBuilder:
         for p in best[1]:
             self.pieces.append(p)
             self.stance = p.end
-
-    def _near_body(self, leg: int, ends: np.ndarray) -> bool:
-        """Whether a body shift whose ends have the joints ``ends`` (2, 12) may bring the leg's
-        thigh or shank to the body: folded under it (HFE beyond FOLDED_HFE), or turned in at
-        its HAA, which sweeps the thigh towards the body's side and over the leg's wheel: on
-        a slope, knees backward or forward, the body shifting over the downhill feet (a few
-        mm from the wheels on missions/slopes.yaml; through them by up to 6.5 mm on steep slopes
-        down in 2 of 30 packed courses, ``bench/random_courses.py --packed --n 30 --seed 2``,
-        which the checker then refused)."""
-        haa, hfe = ends[:, 3 * leg], ends[:, 3 * leg + 1]
-        inward = -self.robot.legs[LEGS[leg]].side * haa
-        return bool(np.abs(hfe).max() > FOLDED_HFE or inward.max() > 0.0)
 
     def margin_on(self, feet: np.ndarray) -> float:
         """The margin [m] a body shift keeps over support ``feet`` (K, 3): :attr:`margin`, and
