@@ -569,15 +569,21 @@ def retime_own(
         ratio = own_excess(points.joints, rate_hz, robot, joint_accel)
         if ratio == 0.0 or round_ == rounds:
             break
-        timed = time_piece(
-            robot,
-            timed.piece,
-            joint_accel,
-            timed.scale * float(np.clip(RETIME_TARGET / ratio, *RETIME_SCALES)),
-            timed.base_accel,
-            timed.touchdown,
-        )
+        timed = _gentler(robot, timed, ratio, joint_accel)
     return timed, local, points
+
+
+def _gentler(robot: Robot, timed: TimedPiece, ratio: float, joint_accel: float) -> TimedPiece:
+    """A piece timed again with its accelerations scaled down, from the scale it has, by as
+    much as its worst sample's ``ratio`` (:func:`limit_ratios`) is over RETIME_TARGET."""
+    return time_piece(
+        robot,
+        timed.piece,
+        joint_accel,
+        timed.scale * float(np.clip(RETIME_TARGET / ratio, *RETIME_SCALES)),
+        timed.base_accel,
+        timed.touchdown,
+    )
 
 
 def retime(
@@ -600,7 +606,6 @@ def retime(
     already evaluated, as :func:`sample` takes them. A piece already re-timed on its own
     (:func:`retime_own`) keeps its scale and is scaled from there.
     """
-    scales = [t.scale for t in timed]
     timed = list(timed)
     cache = {} if cache is None else cache
     samples = sample(robot, timed, rate_hz, cache)
@@ -618,16 +623,7 @@ def retime(
         kept = [t for t in timed if t.duration > 0.0] or timed[:1]
         for k, ratio in worst.items():
             original = timed.index(kept[k])
-            scales[original] *= float(np.clip(RETIME_TARGET / ratio, *RETIME_SCALES))
-            again = timed[original]
-            timed[original] = time_piece(
-                robot,
-                again.piece,
-                joint_accel,
-                scales[original],
-                again.base_accel,
-                again.touchdown,
-            )
+            timed[original] = _gentler(robot, timed[original], ratio, joint_accel)
         samples = sample(robot, timed, rate_hz, cache)
     return samples
 
