@@ -32,7 +32,7 @@ from quadc.compiler import compile_mission  # noqa: E402
 from quadc.exceptions import QuadcError  # noqa: E402
 from quadc.mission import MIN_STONE_SIZE, parse_mission  # noqa: E402
 from quadc.robot import Robot  # noqa: E402
-from quadc.sim import simulate  # noqa: E402
+from quadc.sim import simulate, stone_seeds  # noqa: E402
 
 #: Range of the case heights and lengths drawn [m] (the property test's).
 HEIGHTS = (0.03, MAX_STONES_CASE_HEIGHT)
@@ -75,7 +75,7 @@ def main(argv: list[str]) -> None:
         if not result.report.ok:
             print(f"{k:3d} check fails {segment}: {result.report.violations[0].message}")
             continue
-        own = int(segment.rsplit("seed: ", 1)[1].rstrip("}"))
+        own = stone_seeds(result.terrain)[0]
         runs = []
         for layout in range(own, own + args.layouts):
             report = simulate(
