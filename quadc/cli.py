@@ -493,7 +493,7 @@ def compile_command(
     from quadc.compiler import compile_mission
     from quadc.exceptions import InputError
     from quadc.io.csv import csv_bytes
-    from quadc.io.files import refuse_existing, write_atomic
+    from quadc.io.files import Staging
     from quadc.io.mcap import mcap_bytes
     from quadc.mission import load_mission
 
@@ -507,32 +507,42 @@ def compile_command(
     mission = load_mission(mission_file)
     folder = Path(out_dir)
     targets = {fmt: folder / f"{mission.name}.{fmt}" for fmt in dict.fromkeys(wanted)}
-    refuse_existing(targets.values(), overwrite)
     busy = err.status(f"compiling {mission.name}") if err.is_terminal else nullcontext()
     # The files are encoded while the table is checked, on the other core: the MCAP (the
     # longer) in the time law's process once it has handed over the table, the CSV in a
     # process of its own (compile_mission's encoders); the check's costliest parts were
-    # done while the motion was planned (TimeLaw).
+    # done while the motion was planned (TimeLaw). Each writes its file beside its target
+    # there, and the files are put in place only once the table has passed its check.
     writers = {"mcap": mcap_bytes, "csv": lambda traj, robot: csv_bytes(traj)}
-    with busy:
-        compiled = compile_mission(
-            mission,
-            rate_hz=rate,
-            encoders={fmt: writers[fmt] for fmt in writers if fmt in targets},
-            fork=True,
-        )
-    try:
-        print_plan(compiled)
-        if not compiled.report.ok:
-            print_violations(compiled.report, f"{mission.name}: the compiled table fails its check")
-            raise Failed(f"{mission.name}: the table is infeasible; nothing was written")
-        files = compiled.files.result()
-    finally:
-        compiled.files.cancel()
-    folder.mkdir(parents=True, exist_ok=True)
-    for fmt, path in targets.items():
-        write_atomic(path, files[fmt], overwrite=overwrite)
+    with Staging(targets.values(), overwrite=overwrite) as staging:
+        encoders = {
+            fmt: functools.partial(_write_into, staging.temporary[targets[fmt]], writers[fmt])
+            for fmt in writers
+            if fmt in targets
+        }
+        with busy:
+            compiled = compile_mission(mission, rate_hz=rate, encoders=encoders, fork=True)
+        try:
+            print_plan(compiled)
+            if not compiled.report.ok:
+                print_violations(
+                    compiled.report, f"{mission.name}: the compiled table fails its check"
+                )
+                raise Failed(f"{mission.name}: the table is infeasible; nothing was written")
+            compiled.files.result()
+        finally:
+            compiled.files.cancel()
+        staging.commit()
+    for path in targets.values():
         err.print(f"wrote {path}")
+
+
+def _write_into(path: Any, encode: Callable[[Any, Any], bytes], trajectory: Any, robot: Any) -> int:
+    """``quadc compile``'s encoder: the file's bytes, written into its staged file ``path``
+    (:class:`~quadc.io.files.Staging`) by the process that made them."""
+    from quadc.io.files import fill
+
+    return fill(path, encode(trajectory, robot))
 
 
 def print_plan(compiled: Any) -> None:

@@ -76,15 +76,18 @@ class Compiled:
         return self.duration / self.samples.bound if self.samples.bound > 0 else 1.0
 
 
-#: What makes a file of a table: its bytes, of the table and the robot.
-Encoder = Callable[[Trajectory, Robot], bytes]
+#: What makes a file of a table, of the table and the robot: its bytes, or what it returns
+#: once it has written them itself (``quadc compile``'s write their staged files, in the
+#: processes that encode them, and return the length). Its result must pickle.
+Encoder = Callable[[Trajectory, Robot], Any]
 
 
 class Encoded:
     """Files of a compiled table being made (:func:`compile_mission`'s ``encoders``): take
     them with :meth:`result` once the table has passed its check, or :meth:`cancel` them.
 
-    ``made`` maps a file's name to a function that returns its bytes: at once if it was
+    ``made`` maps a file's name to a function that returns its encoder's result (its
+    bytes, see :data:`Encoder`): at once if it was
     encoded elsewhere meanwhile (a :class:`~quadc.io.background.Stream`'s
     :meth:`~quadc.io.background.Stream.later`, an
     :class:`~quadc.io.background.Encoding`), else by encoding it now. ``cancels`` stop that
@@ -93,7 +96,7 @@ class Encoded:
 
     def __init__(
         self,
-        made: Mapping[str, Callable[[], bytes]],
+        made: Mapping[str, Callable[[], Any]],
         cancels: tuple[Callable[[], None], ...] = (),
     ) -> None:
         self._made = dict(made)
@@ -107,8 +110,8 @@ class Encoded:
     def names(self) -> tuple[str, ...]:
         return tuple(self._made)
 
-    def result(self) -> dict[str, bytes]:
-        """Each file's bytes, in the encoders' order.
+    def result(self) -> dict[str, Any]:
+        """Each encoder's result (a file's bytes), in the encoders' order.
 
         Raises:
             whatever an encoder raised; RuntimeError if a process encoding one died.
@@ -131,7 +134,7 @@ def _cancel_all(cancels: tuple[Callable[[], None], ...]) -> None:
         cancel()
 
 
-def _taken(encoding: Encoding, name: str) -> bytes:
+def _taken(encoding: Encoding, name: str) -> Any:
     return encoding.result()[name]
 
 
@@ -547,7 +550,7 @@ def compile_mission(
     encoders = dict(encoders or {})
     first = next(iter(encoders), None) if fork else None
 
-    def encode_first(result: tuple[Samples, dict[str, Any]]) -> bytes:
+    def encode_first(result: tuple[Samples, dict[str, Any]]) -> Any:
         assert first is not None
         return encoders[first](table_of(result[0], meta), robot)
 
@@ -579,7 +582,7 @@ def compile_mission(
     except BaseException:
         law.cancel()
         raise
-    made: dict[str, Callable[[], bytes]] = {}
+    made: dict[str, Callable[[], Any]] = {}
     cancels: list[Callable[[], None]] = [law.cancel]
     try:
         samples, given = law.result()

@@ -462,8 +462,9 @@ class Stream:
             self._spill = None
 
 
-class Encoding(Background[bytes]):
-    """Files being encoded: ``jobs`` maps a name to a function returning its bytes."""
+class Encoding(Background[Any]):
+    """Files being encoded: ``jobs`` maps a name to a function returning its bytes (or, having
+    written them, what it says of them)."""
 
 
 __all__ = ["Background", "Encoding", "Stream"]
