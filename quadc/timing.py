@@ -251,8 +251,7 @@ def _path_speeds(
     """The fastest path speed λ̇ (M,) along the path ``q`` (M, K) at arc lengths ``arc``
     (M,), rest to rest (or not, see :func:`_passes`), under the coordinates' ``speed`` and
     ``accel`` limits (K,), at most ``headroom`` of the velocity limit curve."""
-    d1 = np.gradient(q, arc, axis=0)
-    d2 = np.gradient(d1, arc, axis=0)
+    d1, d2 = _derivatives(q, arc)
     a1 = np.maximum(np.abs(d1), 1e-12)
     a2 = np.abs(d2)
     # Velocity limit curve: speed, and the curvature term alone, at every grid point.
@@ -264,6 +263,39 @@ def _path_speeds(
     # never binds.
     moving = a1 >= 1e-3 * a1.max(axis=1, keepdims=True)
     return np.sqrt(_passes(x_max, accel / a1, a2 / a1, moving, np.diff(arc), rest))
+
+
+def _derivatives(q: np.ndarray, arc: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``np.gradient(q, arc, axis=0)`` and the same of it (M, K): second-order central
+    differences inside, first-order at the ends, computed as NumPy computes them, bit for bit,
+    with the spacing's coefficients worked out once for both (``np.gradient`` takes ~0.1 ms
+    a call, most of it checking its arguments; the time law calls it twice a piece)."""
+    dx = np.diff(arc)
+    if (dx == dx[0]).all():  # NumPy's uniform case
+        step = dx[0]
+
+        def gradient(f: np.ndarray) -> np.ndarray:
+            out = np.empty_like(f)
+            out[1:-1] = (f[2:] - f[:-2]) / (2.0 * step)
+            out[0] = (f[1] - f[0]) / step
+            out[-1] = (f[-1] - f[-2]) / step
+            return out
+
+    else:
+        dx1, dx2 = dx[:-1], dx[1:]
+        a = (-(dx2) / (dx1 * (dx1 + dx2)))[:, None]
+        b = ((dx2 - dx1) / (dx1 * dx2))[:, None]
+        c = (dx1 / (dx2 * (dx1 + dx2)))[:, None]
+
+        def gradient(f: np.ndarray) -> np.ndarray:
+            out = np.empty_like(f)
+            out[1:-1] = a * f[:-2] + b * f[1:-1] + c * f[2:]
+            out[0] = (f[1] - f[0]) / dx[0]
+            out[-1] = (f[-1] - f[-2]) / dx[-1]
+            return out
+
+    d1 = gradient(q)
+    return d1, gradient(d1)
 
 
 def _times(arc: np.ndarray, v: np.ndarray) -> np.ndarray:

@@ -14,6 +14,7 @@ from quadc.timing import (
     BODY_ACCEL_FLOOR,
     RETIME_SCALES,
     RETIME_TARGET,
+    _derivatives,
     body_accel,
     limit_excess,
     limit_ratios,
@@ -102,6 +103,23 @@ def test_the_body_accelerates_less_on_a_slope_by_the_friction_left_there():
         assert timed.base_accel == body_accel(friction, slope)
         on_slopes += slope > 0.1
     assert on_slopes > 20
+
+
+def test_the_path_derivatives_are_numpys_gradients_bit_for_bit():
+    """The time law's derivatives along the arc are np.gradient's, twice, to the bit: evenly
+    spaced grids (NumPy's own case) and uneven ones, two grid points and many."""
+    rng = np.random.default_rng(5)
+    for trial in range(300):
+        m, k = int(rng.integers(2, 120)), int(rng.integers(1, 17))
+        q = rng.normal(size=(m, k)) * 10.0 ** float(rng.integers(-6, 3))
+        if trial % 3 == 0:
+            arc = np.arange(m) * rng.uniform(1e-4, 0.1)
+        else:
+            arc = np.concatenate([[0.0], np.cumsum(rng.uniform(1e-6, 0.1, m - 1))])
+        d1, d2 = _derivatives(q, arc)
+        expected = np.gradient(q, arc, axis=0)
+        assert d1.tobytes() == expected.tobytes()
+        assert d2.tobytes() == np.gradient(expected, arc, axis=0).tobytes()
 
 
 def test_the_arc_length_maps_to_sigma_through_its_grid_points_monotonically_and_c1():
