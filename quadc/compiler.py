@@ -248,8 +248,11 @@ def _slope_under(terrain: Terrain, piece: Piece) -> float:
 
 
 #: Rows of settled pieces whose check quantities :class:`TimeLaw` computes together: enough
-#: that the arrays, not the calls, take the time.
-CHECK_BATCH = 2000
+#: that the arrays, not the calls, take the time. Each batch costs ~7 ms besides its rows
+#: (course, the time law's work in one process, batch sizes alternated: median 2.26 s at
+#: 1000 rows, 2.07 s at 2000, 1.98 s at 3000 and at 4000, 2.01 s at 8000); more rows only
+#: hold more memory at once.
+CHECK_BATCH = 3000
 
 
 def _meta(mission: Mission, robot: Robot, rate_hz: int) -> TableMeta:
