@@ -86,10 +86,9 @@ class Encoded:
     """Files of a compiled table being made (:func:`compile_mission`'s ``encoders``): take
     them with :meth:`result` once the table has passed its check, or :meth:`cancel` them.
 
-    ``made`` maps a file's name to a function that returns its encoder's result (its
-    bytes, see :data:`Encoder`): at once if it was
-    encoded elsewhere meanwhile (a :class:`~quadc.io.background.Stream`'s
-    :meth:`~quadc.io.background.Stream.later`, an
+    ``made`` maps a file's name to a function that returns its encoder's result (its bytes,
+    see :data:`Encoder`): at once if it was encoded elsewhere meanwhile (a
+    :class:`~quadc.io.background.Stream`'s :meth:`~quadc.io.background.Stream.later`, an
     :class:`~quadc.io.background.Encoding`), else by encoding it now. ``cancels`` stop that
     work.
     """

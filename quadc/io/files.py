@@ -108,7 +108,7 @@ class Staging:
         refuse_existing(self.targets, self._overwrite)
         try:
             for target in self.targets:
-                self._make_folder(_folder(target), target)
+                self._make_folder(target)
                 fd, tmp = _temporary(target)
                 os.close(fd)
                 self.temporary[target] = Path(tmp)
@@ -117,7 +117,8 @@ class Staging:
             raise
         return self
 
-    def _make_folder(self, folder: Path, target: Path) -> None:
+    def _make_folder(self, target: Path) -> None:
+        folder = _folder(target)
         missing = [f for f in (folder, *folder.parents) if not f.exists()][::-1]
         try:
             for f in missing:
@@ -132,8 +133,7 @@ class Staging:
         Raises:
             OutputExistsError: a target has appeared meanwhile and ``overwrite`` is False.
         """
-        if not self._overwrite:
-            refuse_existing(self.targets, overwrite=False)
+        refuse_existing(self.targets, self._overwrite)
         for target, tmp in self.temporary.items():
             os.replace(tmp, target)
         self._committed = True
