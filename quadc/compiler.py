@@ -8,6 +8,7 @@ the same checker as ``quadc check``. The caller decides what to do with a table 
 
 from __future__ import annotations
 
+import collections
 import functools
 import weakref
 from collections.abc import Callable, Mapping
@@ -426,6 +427,14 @@ class TimeLaw:
         if not self.checks:
             return samples, {}
         self._check_pending()
+        # The path points the samples were taken from, by piece, where a piece lies in the
+        # table once: those are its batch's rows if they are the points it was added with.
+        count = collections.Counter(id(timed.piece) for timed in samples.pieces)
+        taken = {
+            id(timed.piece): points
+            for timed, points in self.points.values()
+            if count[id(timed.piece)] == 1
+        }
         # Each piece's quantities: the rows of its batch (a run of pieces that lie in the
         # table as in their batch takes its rows at once), or computed again.
         parts: list[dict[str, Any] | tuple[int, slice]] = []
@@ -439,7 +448,11 @@ class TimeLaw:
             )
             known = self._parts.get(id(timed.piece))
             if known is not None and _same_rows(
-                known, mine, samples.configuration[rows], samples.gait[rows]
+                known,
+                mine,
+                samples.configuration[rows],
+                samples.gait[rows],
+                sampled_from=taken.get(id(timed.piece)),
             ):
                 batch, there = known[3], known[4]
                 last = parts[-1] if parts else None
@@ -471,12 +484,19 @@ def _same_rows(
     rows: PathPoints,
     configuration: np.ndarray,
     gait: np.ndarray,
+    sampled_from: PathPoints | None = None,
 ) -> bool:
+    """Whether a piece's rows in the table are the ones its batch has (its points and
+    labels). ``sampled_from``: the points the table's rows were copied from, if known; the
+    same object as the batch's means the same values."""
     points, known_configuration, known_gait = known[:3]
     return (
-        all(
-            np.array_equal(getattr(points, name), getattr(rows, name))
-            for name in ("base", "pitch", "joints", "contacts", "body_contact")
+        (
+            sampled_from is points
+            or all(
+                np.array_equal(getattr(points, name), getattr(rows, name))
+                for name in ("base", "pitch", "joints", "contacts", "body_contact")
+            )
         )
         and known_configuration.tolist() == configuration.tolist()
         and known_gait.tolist() == gait.tolist()

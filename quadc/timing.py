@@ -39,6 +39,7 @@ from __future__ import annotations
 import itertools
 import math
 from dataclasses import dataclass, replace
+from typing import Any
 
 import numpy as np
 
@@ -412,6 +413,24 @@ class Samples:
     bound: float
     piece_index: np.ndarray
 
+    def __reduce__(self) -> tuple[Any, ...]:
+        """Pickled with its timed pieces' grids joined into one array each and their labels
+        as runs (:func:`_packed_pieces`, :func:`_label_runs`): ``quadc compile``'s time-law
+        process hands its Samples over this way. Pickling 670 pieces' 2,680 small arrays one
+        by one took ~56 ms there and unpickling them ~26 ms; the labels, one string a sample,
+        ~15 ms more. Unpickled, the same values, bit for bit."""
+        fields = {
+            name: getattr(self, name)
+            for name in self.__dataclass_fields__
+            if name not in ("pieces", "configuration", "gait")
+        }
+        return _unpacked_samples, (
+            fields,
+            _label_runs(self.configuration),
+            _label_runs(self.gait),
+            *_packed_pieces(self.pieces),
+        )
+
     def piece_rows(self) -> list[slice]:
         """The rows each piece was sampled on (:func:`sample`): from its first sample to the
         next piece's, the first piece's from the table's start and the last's to its end
@@ -421,6 +440,72 @@ class Samples:
         firsts = inner[0] + np.searchsorted(ordered, np.arange(1, len(self.pieces)))
         bounds = [0, *firsts.tolist(), self.time.size]
         return [slice(a, b) for a, b in itertools.pairwise(bounds)]
+
+
+#: What a TimedPiece holds on its grid, joined over the pieces when Samples are pickled.
+_GRIDS = ("sigma", "arc", "times", "speeds")
+
+
+def _packed_pieces(
+    pieces: tuple[TimedPiece, ...],
+) -> tuple[list[Piece], np.ndarray, list[np.ndarray], np.ndarray, np.ndarray]:
+    """Timed pieces as their pieces, their grids' sizes, each grid joined over them, and
+    their (duration, base_accel, scale) and touchdown flags (:meth:`Samples.__reduce__`)."""
+    sizes = np.array([t.sigma.size for t in pieces], dtype=np.int64)
+    grids = [
+        np.concatenate([getattr(t, name) for t in pieces]) if pieces else np.empty(0)
+        for name in _GRIDS
+    ]
+    scalars = np.array([(t.duration, t.base_accel, t.scale) for t in pieces], dtype=float)
+    touchdown = np.array([t.touchdown for t in pieces], dtype=bool)
+    return [t.piece for t in pieces], sizes, grids, scalars.reshape(-1, 3), touchdown
+
+
+def _label_runs(labels: np.ndarray) -> tuple[list[Any], np.ndarray]:
+    """A label column as its runs: each run's label and length."""
+    if labels.size == 0:
+        return [], np.empty(0, dtype=np.int64)
+    starts = np.flatnonzero(np.concatenate([[True], labels[1:] != labels[:-1]]))
+    return labels[starts].tolist(), np.diff(np.append(starts, labels.size))
+
+
+def _unpacked_samples(
+    fields: dict[str, Any],
+    configuration: tuple[list[Any], np.ndarray],
+    gait: tuple[list[Any], np.ndarray],
+    pieces: list[Piece],
+    sizes: np.ndarray,
+    grids: list[np.ndarray],
+    scalars: np.ndarray,
+    touchdown: np.ndarray,
+) -> Samples:
+    """:meth:`Samples.__reduce__`'s inverse; each timed piece's grids are views of the
+    joined ones."""
+    bounds = np.concatenate([[0], np.cumsum(sizes)]).tolist()
+    sigma, arc, times, speeds = grids
+    timed = tuple(
+        TimedPiece(
+            piece,
+            sigma=sigma[a:b],
+            arc=arc[a:b],
+            times=times[a:b],
+            speeds=speeds[a:b],
+            duration=float(duration),
+            base_accel=float(base_accel),
+            touchdown=bool(down),
+            scale=float(scale),
+        )
+        for piece, a, b, (duration, base_accel, scale), down in zip(
+            pieces, bounds[:-1], bounds[1:], scalars.tolist(), touchdown.tolist(), strict=True
+        )
+    )
+
+    def column(runs: tuple[list[Any], np.ndarray]) -> np.ndarray:
+        labels = np.empty(len(runs[0]), dtype=object)
+        labels[:] = runs[0]
+        return np.repeat(labels, runs[1])
+
+    return Samples(configuration=column(configuration), gait=column(gait), pieces=timed, **fields)
 
 
 def sample(

@@ -5,6 +5,8 @@ again and by as much as it breaks."""
 from __future__ import annotations
 
 import math
+import pickle
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -120,6 +122,36 @@ def test_the_path_derivatives_are_numpys_gradients_bit_for_bit():
         expected = np.gradient(q, arc, axis=0)
         assert d1.tobytes() == expected.tobytes()
         assert d2.tobytes() == np.gradient(expected, arc, axis=0).tobytes()
+
+
+def test_samples_pickle_to_the_same_values_bit_for_bit_with_their_timed_pieces():
+    """Samples pickle their timed pieces' grids joined and their labels as runs (the time-law
+    process hands them over so); unpickled, every field, piece and label is as it was."""
+    samples = compiled("gap").samples
+    back = pickle.loads(pickle.dumps(samples, pickle.HIGHEST_PROTOCOL))
+    for field in ("time", "base", "pitch", "joints", "contacts", "body_contact", "piece_index"):
+        mine, theirs = getattr(samples, field), getattr(back, field)
+        assert mine.dtype == theirs.dtype and mine.tobytes() == theirs.tobytes(), field
+    assert back.bound == samples.bound
+    for field in ("configuration", "gait"):
+        assert getattr(back, field).dtype == object
+        assert getattr(back, field).tolist() == getattr(samples, field).tolist()
+    assert len(back.pieces) == len(samples.pieces) > 50
+    for mine, theirs in zip(samples.pieces, back.pieces, strict=True):
+        for name in ("sigma", "arc", "times", "speeds"):
+            a, b = getattr(mine, name), getattr(theirs, name)
+            assert a.dtype == b.dtype and a.tobytes() == b.tobytes(), name
+        for name in ("duration", "base_accel", "touchdown", "scale"):
+            assert getattr(theirs, name) == getattr(mine, name), name
+            assert type(getattr(theirs, name)) is type(getattr(mine, name)), name
+        assert theirs.piece.gait == mine.piece.gait
+        assert theirs.piece.configuration == mine.piece.configuration
+    # A table whose labels change at every sample, and one of a single sample.
+    rows = np.arange(samples.time.size) % 3
+    varied = replace(samples, gait=np.array(["walk", "stand", "swing"], dtype=object)[rows])
+    assert pickle.loads(pickle.dumps(varied)).gait.tolist() == varied.gait.tolist()
+    one = replace(samples, configuration=samples.configuration[:1], gait=samples.gait[:1])
+    assert pickle.loads(pickle.dumps(one)).gait.tolist() == one.gait.tolist()
 
 
 def test_the_arc_length_maps_to_sigma_through_its_grid_points_monotonically_and_c1():
