@@ -11,12 +11,22 @@ and 1.3 s of system time over the four processes of ``quadc compile``.
 freed for the next ones: 250,000 faults, ~0.3 s less system time, the same files. The price
 is that the heap does not shrink before the process ends, which a command that ends when
 its work is done does not mind; the library itself never calls it.
+
+:func:`without_cycle_collection` keeps Python's cyclic garbage collector off while
+``quadc compile`` runs (and in the processes it forks): a compile makes its objects to keep
+them to its end, and the cycles it leaves are few (2,915 objects on course, of ~100,000
+alive). Each full collection walks all that live (0.07-0.09 s on course), and such
+collections came while the time-law process was behind the planner and while its result
+came back, where the user waits for them. What has no cycle is still freed at once.
 """
 
 from __future__ import annotations
 
+import contextlib
 import ctypes
 import ctypes.util
+import gc
+from collections.abc import Iterator
 
 #: mallopt's parameters (glibc's malloc.h).
 M_TRIM_THRESHOLD = -1
@@ -48,4 +58,17 @@ def keep_freed_memory() -> bool:
     return mmap and trim
 
 
-__all__ = ["keep_freed_memory"]
+@contextlib.contextmanager
+def without_cycle_collection() -> Iterator[None]:
+    """Python's cyclic garbage collector off inside (see the module's docstring), back on
+    after if it was on; as a decorator, around each call."""
+    was = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if was:
+            gc.enable()
+
+
+__all__ = ["keep_freed_memory", "without_cycle_collection"]

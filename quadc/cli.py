@@ -20,6 +20,7 @@ from rich import box
 from rich.console import Console
 
 from quadc import __version__
+from quadc.allocator import without_cycle_collection
 from quadc.exceptions import QuadcError
 
 F = TypeVar("F", bound=Callable[..., Any])
@@ -478,6 +479,7 @@ def check_command(table: str, mission_file: str, as_json: bool) -> None:
 )
 @overwrite_option
 @library_errors
+@without_cycle_collection()
 def compile_command(
     mission_file: str, out_dir: str, rate: int | None, formats: str, overwrite: bool
 ) -> None:

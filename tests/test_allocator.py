@@ -1,11 +1,21 @@
 """The allocator's thresholds (quadc.allocator): freed blocks are served again without new
-page faults. Each case runs in a fresh interpreter, whose allocator nothing else has tuned."""
+page faults. Each case runs in a fresh interpreter, whose allocator nothing else has tuned.
+And the cycle collector, off while quadc compile runs."""
 
 from __future__ import annotations
 
+import gc
 import json
 import subprocess
 import sys
+from pathlib import Path
+
+import pytest
+from click.testing import CliRunner
+
+import quadc.compiler
+from quadc.allocator import without_cycle_collection
+from quadc.cli import main
 
 PROBE = """
 import json, resource, sys
@@ -47,3 +57,36 @@ def test_freed_blocks_come_back_without_page_faults() -> None:
     # ones (here) well under half: the pages the heap grows by.
     assert tuned["same"] < 50
     assert 2 * tuned["growing"] < plain["growing"]
+
+
+def test_the_cycle_collector_is_off_inside_and_as_it_was_after() -> None:
+    assert gc.isenabled()
+    with pytest.raises(ValueError), without_cycle_collection():
+        assert not gc.isenabled()
+        raise ValueError("an error inside")
+    assert gc.isenabled()
+    gc.disable()
+    try:
+        with without_cycle_collection():
+            assert not gc.isenabled()
+        assert not gc.isenabled()  # it was off: it stays off
+    finally:
+        gc.enable()
+
+
+def test_quadc_compile_runs_without_the_cycle_collector_and_gives_it_back(
+    tmp_path, monkeypatch
+) -> None:
+    seen = []
+    real = quadc.compiler.compile_mission
+
+    def compile_mission(*args, **kwargs):
+        seen.append(gc.isenabled())
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(quadc.compiler, "compile_mission", compile_mission)
+    gap = str(Path(__file__).resolve().parent.parent / "missions" / "gap.yaml")
+    result = CliRunner().invoke(main, ["compile", gap, "-o", str(tmp_path)])
+    assert result.exit_code == 0, result.output
+    assert seen == [False]
+    assert gc.isenabled()
