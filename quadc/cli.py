@@ -510,11 +510,11 @@ def compile_command(
     folder = Path(out_dir)
     targets = {fmt: folder / f"{mission.name}.{fmt}" for fmt in dict.fromkeys(wanted)}
     busy = err.status(f"compiling {mission.name}") if err.is_terminal else nullcontext()
-    # The files are encoded while the table is checked, on the other core: the MCAP (the
-    # longer) in the time law's process once it has handed over the table, the CSV in a
-    # process of its own (compile_mission's encoders); the check's costliest parts were
-    # done while the motion was planned (TimeLaw). Each writes its file beside its target
-    # there, and the files are put in place only once the table has passed its check.
+    # The files are encoded while the table is checked, each in a process of its own from
+    # the moment the samples are known (compile_mission's encoders); the check's costliest
+    # parts were done while the motion was planned (TimeLaw). Each writes its file beside
+    # its target there, and the files are put in place only once the table has passed its
+    # check. The MCAP (the longer) starts first.
     writers = {"mcap": mcap_bytes, "csv": lambda traj, robot: csv_bytes(traj)}
     with Staging(targets.values(), overwrite=overwrite) as staging:
         encoders = {

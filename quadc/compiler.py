@@ -88,8 +88,7 @@ class Encoded:
     them with :meth:`result` once the table has passed its check, or :meth:`cancel` them.
 
     ``made`` maps a file's name to a function that returns its encoder's result (its bytes,
-    see :data:`Encoder`): at once if it was encoded elsewhere meanwhile (a
-    :class:`~quadc.io.background.Stream`'s :meth:`~quadc.io.background.Stream.later`, an
+    see :data:`Encoder`): at once if it was encoded elsewhere meanwhile (an
     :class:`~quadc.io.background.Encoding`), else by encoding it now. ``cancels`` stop that
     work.
     """
@@ -253,6 +252,9 @@ def _slope_under(terrain: Terrain, piece: Piece) -> float:
 #: 1000 rows, 2.07 s at 2000, 1.98 s at 3000 and at 4000, 2.01 s at 8000); more rows only
 #: hold more memory at once.
 CHECK_BATCH = 3000
+#: Rows pending at which :class:`TimeLaw` computes their quantities even with more pieces
+#: waiting (:meth:`TimeLaw.idle`): what one batch may hold at most.
+CHECK_BACKLOG = 4 * CHECK_BATCH
 
 
 def _meta(mission: Mission, robot: Robot, rate_hz: int) -> TableMeta:
@@ -313,9 +315,10 @@ class TimeLaw:
     less (:func:`~quadc.timing.body_accel`).
 
     With ``checks``, the checks' costliest per-sample quantities (:data:`quadc.check.
-    PER_SAMPLE`) are computed too, CHECK_BATCH rows at a time, and :meth:`finish` gives them
-    for the whole table, for :func:`~quadc.check.run_checks`; the rows of the first and the
-    last piece (which hold the rests) and of any piece timed again are computed at the end.
+    PER_SAMPLE`) are computed too, CHECK_BATCH rows at a time (:meth:`idle`), and
+    :meth:`finish` gives them for the whole table, for :func:`~quadc.check.run_checks`; the
+    rows of the first and the last piece (which hold the rests) and of any piece timed again
+    are computed at the end.
     """
 
     def __init__(
@@ -383,8 +386,20 @@ class TimeLaw:
             configuration = np.full(local.size, piece.configuration, dtype=object)
             gait = np.full(local.size, piece.gait, dtype=object)
             self._pending.append((piece, points, configuration, gait))
-            if sum(p[1].joints.shape[0] for p in self._pending) >= CHECK_BATCH:
+            if self._pending_rows() >= CHECK_BACKLOG:
                 self._check_pending()
+
+    def _pending_rows(self) -> int:
+        return sum(p[1].joints.shape[0] for p in self._pending)
+
+    def idle(self) -> None:
+        """Called between pieces when no other is waiting (a :class:`~quadc.io.background.
+        Stream`'s child does): the quantities of the pending rows, once they are CHECK_BATCH.
+        While pieces wait, they are timed first: at the build's end the samples are then
+        known, and handed over, sooner (:meth:`finish`), and the quantities of the last
+        pieces are worked out while the files are encoded from them."""
+        if self._pending_rows() >= CHECK_BATCH:
+            self._check_pending()
 
     def _quantities(self, rows: list[tuple[PathPoints, np.ndarray, np.ndarray]]) -> dict[str, Any]:
         """The checks' per-sample quantities of rows (each sample's are its own, so any rows
@@ -419,11 +434,17 @@ class TimeLaw:
             start = rows.stop
         self._pending = []
 
-    def finish(self) -> tuple[Samples, dict[str, Any]]:
-        """The samples, and with ``checks`` the per-sample quantities of their table."""
+    def finish(
+        self, hand_over: Callable[[Samples], None] | None = None
+    ) -> tuple[Samples, dict[str, Any]]:
+        """The samples, and with ``checks`` the per-sample quantities of their table.
+        ``hand_over`` is given the samples as soon as they are known, before the quantities
+        of the pieces still to do (:meth:`~quadc.io.background.Stream.head`)."""
         samples = retime(
             self.robot, self.timed, self.rate_hz, self.limits.joint_accel, cache=self.points
         )
+        if hand_over is not None:
+            hand_over(samples)
         if not self.checks:
             return samples, {}
         self._check_pending()
@@ -471,8 +492,7 @@ class TimeLaw:
             for p in parts
         ]
         given = {name: join_rows([v[name] for v in values]) for name in values[0]}
-        # What was kept to make them goes (in quadc compile's time-law process, the memory
-        # the MCAP is then encoded in).
+        # What was kept to make them is let go.
         self.points.clear()
         self._parts.clear()
         self._batches.clear()
@@ -548,10 +568,10 @@ def compile_mission(
 
     Args:
         encoders: files to make of the table, by name (``quadc compile`` passes its CSV and
-            MCAP writers); the result's :attr:`Compiled.files` has them. With ``fork`` they
-            are made while the table is checked: the first in the time law's process as soon
-            as it has handed over the table, each other in a process of its own. The caller
-            takes them (:meth:`Encoded.result`) or cancels them.
+            MCAP writers); the result's :attr:`Compiled.files` has them. With ``fork`` each
+            is made in a process of its own from the moment the samples are known, while the
+            time law's process works out the last of the checks' quantities and the table is
+            checked. The caller takes them (:meth:`Encoded.result`) or cancels them.
         fork: time and sample the pieces in a forked process while the planner goes on,
             with the checks' costliest quantities (:class:`TimeLaw`; ``quadc compile`` does,
             on two cores): the same table and verdict, sooner (the statics QP warm-starts
@@ -570,18 +590,9 @@ def compile_mission(
     rate = rate_hz or mission.rate_hz
     meta = _meta(mission, robot, rate)
     encoders = dict(encoders or {})
-    first = next(iter(encoders), None) if fork else None
-
-    def encode_first(result: tuple[Samples, dict[str, Any]]) -> Any:
-        assert first is not None
-        return encoders[first](table_of(result[0], meta), robot)
 
     def time_law() -> Stream:
-        return Stream(
-            TimeLaw(robot, terrain, mission, rate, checks=fork),
-            fork=fork,
-            after=encode_first if first is not None else None,
-        )
+        return Stream(TimeLaw(robot, terrain, mission, rate, checks=fork), fork=fork, head=True)
 
     # The time law's process starts before the plan is made: it loads what it compiles
     # (TimeLaw.warm) meanwhile, on the other core.
@@ -607,19 +618,21 @@ def compile_mission(
     made: dict[str, Callable[[], Any]] = {}
     cancels: list[Callable[[], None]] = [law.cancel]
     try:
-        samples, given = law.result()
+        # The samples come first, while the time law's process works out the last of the
+        # checks' quantities: the files are encoded from them meanwhile.
+        samples = law.head()
         trajectory = table_of(samples, meta)
         for name, encoder in encoders.items():
             encode = functools.partial(encoder, trajectory, robot)
-            if name == first:
-                made[name] = law.later
-            elif fork:
+            if fork:
                 encoding = Encoding({name: encode})
                 made[name] = functools.partial(_taken, encoding, name)
                 cancels.append(encoding.cancel)
             else:
                 made[name] = encode
         files = Encoded(made, tuple(cancels))
+        resampled, given = law.result()
+        assert resampled is samples  # handed over once: the result stands for it
         report = run_checks(trajectory, terrain, robot, mission.limits, given=given)
     except BaseException:  # Ctrl-C, a failed fork, an error: nothing of it is left running
         _cancel_all(tuple(cancels))

@@ -402,13 +402,13 @@ def test_the_time_law_done_in_another_process_meanwhile_gives_the_same_table(mon
     encoders = {"pid": where, "csv": lambda trajectory, robot: csv_bytes(trajectory)}
     forked = compile_mission(reference.mission, encoders=encoders, fork=True)
     assert csv_bytes(forked.trajectory) == csv_bytes(reference.trajectory)
-    # The files are made meanwhile: the first in the time law's process, of its own copy of
-    # the table, the others in processes of their own.
+    # The files are made meanwhile, each in a process of its own: neither this one nor the
+    # time law's, which handed the samples over before it was done.
     files = forked.files.result()
     assert list(files) == ["pid", "csv"] and files["csv"] == csv_bytes(reference.trajectory)
     pid, rows = map(int, files["pid"].split())
     (stream,) = streams
-    assert pid == stream._process.pid and rows == reference.trajectory.n
+    assert pid not in (os.getpid(), stream._process.pid) and rows == reference.trajectory.n
     assert multiprocessing.active_children() == []
     assert forked.report.ok and forked.samples.bound == reference.samples.bound
     # The checks' costliest quantities were computed there too, piece by piece: the same
@@ -700,6 +700,39 @@ def test_courses_the_property_test_found_compile_clean(name):
     assert result.report.ok, [v.message for v in result.report.violations[:5]]
 
 
+def test_the_time_law_works_out_quantities_when_idle_and_hands_the_samples_over_first():
+    # Pieces waiting (no idle call): timed only, up to CHECK_BACKLOG rows; idle: a batch once
+    # CHECK_BATCH rows wait. finish hands the samples over before the last quantities, and
+    # they are the same whichever way the batches fell.
+    from quadc import compiler
+    from quadc.check import PER_SAMPLE
+
+    result = compiled("sand_stones")
+    pieces = [t.piece for t in result.samples.pieces]
+    args = (result.robot, result.terrain, result.mission, result.mission.rate_hz)
+    eager, lazy = compiler.TimeLaw(*args, checks=True), compiler.TimeLaw(*args, checks=True)
+    for piece in pieces:
+        eager.add(piece)
+        eager.idle()
+        lazy.add(piece)
+        assert lazy._pending_rows() < compiler.CHECK_BACKLOG
+    assert len(eager._batches) > len(lazy._batches) >= 1
+    assert eager._pending_rows() < compiler.CHECK_BATCH
+    handed = []
+    samples, given = lazy.finish(handed.append)
+    assert handed == [samples]
+    again, reference = eager.finish()
+    assert again.joints.tobytes() == samples.joints.tobytes()
+    assert set(given) == set(reference) == set(PER_SAMPLE)
+    assert np.array_equal(given["self_distances"].least, reference["self_distances"].least)
+    assert np.array_equal(
+        given["terrain_distances"].distance, reference["terrain_distances"].distance
+    )
+    assert np.allclose(
+        given["statics"].torque_fraction, reference["statics"].torque_fraction, atol=1e-8
+    )
+
+
 def test_the_time_law_gives_the_check_quantities_of_the_whole_table_whatever_its_last_piece():
     # The last piece shorter than the rest hold after it (its rows then lie among the hold's
     # -1s in piece_index), and quantities asked for a single row.
@@ -723,7 +756,7 @@ def test_the_time_law_gives_the_check_quantities_of_the_whole_table_whatever_its
     )
     assert np.array_equal(given["terrain_distances"].distance, whole["terrain_distances"].distance)
     assert np.array_equal(given["self_distances"].least, whole["self_distances"].least)
-    # What was kept to make them is let go (the time-law process encodes the MCAP next).
+    # What was kept to make them is let go.
     assert not law.points and not law._parts and not law._batches
     rows = samples.piece_rows()[3]
     for asked in (rows, slice(rows.start, rows.start + 1)):

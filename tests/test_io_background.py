@@ -285,91 +285,132 @@ def test_a_stream_whose_process_dies_raises_and_leaves_nothing(
     assert list(tmp_path.iterdir()) == []
 
 
-def _pid_and_size(result: tuple[int, list[tuple[object, int]], bytes]) -> tuple[int, int, bytes]:
-    """A Stream's work after its result: where it ran, what it was given, 25.6 MB."""
-    return os.getpid(), len(result[1]), bytes(range(256)) * 100_000
+class _Headed(_Collect):
+    """A Stream consumer that hands over a head before its result: the items so far and
+    25.6 MB; then, with ``wait_for``, it waits for that file before it finishes; with
+    ``fail``, it fails before the head ("before") or after it ("after")."""
+
+    def __init__(
+        self, wait_for: Path | None = None, fail: str | None = None, hand: bool = True
+    ) -> None:
+        super().__init__()
+        self.wait_for, self.fail, self.hand = wait_for, fail, hand
+
+    def finish(self, hand_over=None):
+        if self.fail == "before":
+            raise TableError("t.csv", "fails before its head")
+        head = (list(self.items), bytes(range(256)) * 100_000)
+        if self.hand:
+            hand_over(head)
+        if self.fail == "after":
+            raise TableError("t.csv", "fails after its head")
+        if self.wait_for is not None:
+            deadline = time.monotonic() + 20
+            while not self.wait_for.exists() and time.monotonic() < deadline:
+                time.sleep(0.01)
+        return os.getpid(), head, self.wait_for is None or self.wait_for.exists()
 
 
 @pytest.mark.parametrize("fork", [True, False])
-def test_a_streams_work_after_its_result_is_done_there_on_that_result(fork):
-    stream = Stream(_Collect(), fork=fork, after=_pid_and_size)
-    for k in range(7):
-        stream.add(k)
-    pid, _, _ = stream.result()
-    # The result comes first; the work after it is still going on, in the same process.
-    later_pid, count, big = stream.later()
-    assert later_pid == pid and (pid != os.getpid()) == fork
-    assert count == 7 and big == bytes(range(256)) * 100_000
+def test_a_streams_head_holds_the_parents_items_and_stands_for_itself_in_the_result(fork):
+    items = [{"piece": k} for k in range(12)]
+    stream = Stream(_Headed(), fork=fork, head=True)
+    for item in items:
+        stream.add(item)
+    head = stream.head()
+    assert all(got is item for got, item in zip(head[0], items, strict=True))
+    assert head[1] == bytes(range(256)) * 100_000
+    pid, again, _ = stream.result()
+    assert again is head  # not sent twice: the result refers to it
+    assert (pid != os.getpid()) == fork
+
+
+def test_a_streams_head_comes_while_its_consumer_is_still_at_work(tmp_path):
+    go = tmp_path / "go"
+    stream = Stream(_Headed(wait_for=go), head=True)
+    stream.add(0)
+    head = stream.head()  # the child is waiting for "go": only the head can have come
+    assert head[0] == [0]
+    go.write_bytes(b"")
+    _, _, went = stream.result()
+    assert went
+
+
+@pytest.mark.parametrize("fork", [True, False])
+def test_a_streams_error_before_its_head_comes_from_head_and_after_it_from_result(fork):
+    before = Stream(_Headed(fail="before"), fork=fork, head=True)
+    before.add(0)
+    with pytest.raises(TableError, match="fails before its head"):
+        before.head()
+    before.cancel()
+    after = Stream(_Headed(fail="after"), fork=fork, head=True)
+    after.add(0)
+    assert after.head()[0] == [0]
+    with pytest.raises(TableError, match="fails after its head"):
+        after.result()
     if fork:
-        assert stream._process is not None and not stream._process.is_alive()
-
-
-def test_a_streams_error_after_its_result_is_raised_by_later_as_itself():
-    def bad(result: object) -> bytes:
-        raise TableError("t.mcap", "cannot encode")
-
-    stream = Stream(_Collect(), after=bad)
-    stream.add(0)
-    assert stream.result()[1] == [(0, 0)]
-    with pytest.raises(TableError, match="cannot encode"):
-        stream.later()
-    assert stream._process is not None and not stream._process.is_alive()
-
-
-def test_a_stream_whose_result_fails_does_not_do_the_work_after_it(tmp_path):
-    ran = tmp_path / "ran"
-    stream = Stream(_Collect(fail_at=1), after=lambda result: ran.write_bytes(b""))
-    for k in range(3):
-        stream.add(k)
-    # The child fails at item 1 and hands over its error at once, without waiting for the
-    # end: given time, it would have done the work after it by now.
-    time.sleep(1.0)
-    assert not ran.exists()
-    with pytest.raises(TableError, match="item 1 is bad"):
-        stream.result()
-    assert stream._process is not None and not stream._process.is_alive()
-    assert not ran.exists()
+        assert not before._process.is_alive() and not after._process.is_alive()
 
 
 @pytest.mark.parametrize("fork", [True, False])
-def test_a_streams_work_after_its_result_is_taken_once_and_only_after_it(fork):
-    stream = Stream(_Collect(), fork=fork, after=lambda result: b"later")
+def test_a_streams_head_is_none_if_nothing_was_handed_over_and_taken_once(fork):
+    stream = Stream(_Headed(hand=False), fork=fork, head=True)
     stream.add(0)
-    with pytest.raises(RuntimeError, match="result is not taken yet"):
-        stream.later()
-    stream.result()
+    assert stream.head() is None
+    with pytest.raises(RuntimeError, match="head was taken already"):
+        stream.head()
+    assert stream.result()[1][0] == [0]
     with pytest.raises(RuntimeError, match="result was taken already"):
         stream.result()
-    assert stream.later() == b"later"
-    with pytest.raises(RuntimeError, match="work after its result was taken already"):
-        stream.later()
-    stream.cancel()
+    plain = Stream(_Collect(), fork=fork)
+    with pytest.raises(RuntimeError, match="has no head"):
+        plain.head()
+    plain.cancel()
 
 
-def test_a_stream_whose_process_dies_after_its_result_says_so():
-    stream = Stream(_Collect(), after=lambda result: os._exit(5))
-    stream.add(0)
-    assert stream.result()[1] == [(0, 0)]  # the result came
-    with pytest.raises(RuntimeError, match=r"ended after handing over its result.*exit code 5"):
-        stream.later()
-    assert stream._process is not None and not stream._process.is_alive()
+@pytest.mark.parametrize("fork", [True, False])
+def test_a_streams_result_takes_its_head_first_when_nobody_did(fork):
+    stream = Stream(_Headed(), fork=fork, head=True)
+    for k in range(3):
+        stream.add(k)
+    pid, head, _ = stream.result()
+    assert head[0] == [0, 1, 2] and (pid != os.getpid()) == fork
 
 
-def test_a_streams_work_after_its_result_stops_when_cancelled():
-    stream = Stream(_Collect(), after=lambda result: time.sleep(30))
-    stream.add(0)
-    stream.result()
-    started = time.monotonic()
-    stream.cancel()
-    assert time.monotonic() - started < 10
-    assert stream._process is not None and not stream._process.is_alive()
+class _Idle(_Collect):
+    """A Stream consumer that records how many items it had each time it was idle, and
+    takes ``pause`` [s] over each item."""
+
+    def __init__(self, pause: float = 0.0) -> None:
+        super().__init__()
+        self.pause = pause
+        self.idle_at: list[int] = []
+
+    def add(self, item: object) -> None:
+        time.sleep(self.pause)
+        super().add(item)
+
+    def idle(self) -> None:
+        self.idle_at.append(len(self.items))
+
+    def finish(self) -> list[int]:
+        return self.idle_at
 
 
-def test_a_stream_without_work_after_its_result_has_no_later():
-    stream = Stream(_Collect())
-    stream.result()
-    with pytest.raises(RuntimeError, match="no work after its result"):
-        stream.later()
+def test_a_streams_consumer_is_told_when_no_item_is_waiting_and_only_then():
+    # Items that come one by one, each after the last was taken: idle after every one.
+    slow = Stream(_Idle())
+    for k in range(5):
+        slow.add(k)
+        time.sleep(0.1)
+    assert slow.result() == [1, 2, 3, 4, 5]
+    # 100 items at once to a consumer that takes 20 ms over each: they wait in the pipe,
+    # and it is idle only where it has caught up, if ever.
+    busy = Stream(_Idle(pause=0.02))
+    for k in range(100):
+        busy.add(k)
+    idle_at = busy.result()
+    assert len(idle_at) < 10
 
 
 def test_a_streams_error_is_raised_even_when_the_items_after_it_could_not_be_sent():

@@ -2,10 +2,10 @@
 
 Encoding a long table takes seconds (the CSV prints a million floats, the MCAP builds three
 messages per sample), and so does checking it; they do not depend on each other. ``quadc
-compile`` starts the encoding as soon as the table exists and checks it meanwhile (the MCAP in
-the process that timed the motion, once it has handed over the table: :class:`Stream`'s
-``after``); only if the check passes are the bytes taken and written. A failed check cancels
-the encoding, so nothing is written. The checker runs some of its checks in the same way, on
+compile`` starts encoding each file in a process of its own as soon as the samples exist (the
+time law's process hands them over first: :meth:`Stream.head`), and checks the table
+meanwhile; only if the check passes are the files put in place. A failed check cancels the
+encoding, so nothing is written. The checker runs some of its checks in the same way, on
 the other core (:func:`quadc.check.report`). Where ``fork`` is not available the work is done
 when its results are asked for.
 """
@@ -25,7 +25,7 @@ import tempfile
 import threading
 from collections.abc import Callable
 from multiprocessing.connection import Connection
-from typing import Any, Generic, Protocol, TypeVar
+from typing import Any, Generic, NoReturn, Protocol, TypeVar
 
 
 def _portable(err: Exception) -> Exception:
@@ -117,7 +117,7 @@ class Background(Generic[T]):
 class _Consumer(Protocol):
     def add(self, item: Any) -> None: ...
 
-    def finish(self) -> Any: ...
+    def finish(self, hand_over: Callable[[Any], None] | None = None) -> Any: ...
 
 
 class _ByItem(pickle.Pickler):
@@ -195,32 +195,53 @@ def _stream(
     consumer: _Consumer,
     spill: str | None,
     parent_ends: tuple[Connection, Connection],
-    after: Callable[[Any], Any] | None,
+    head: bool,
 ) -> None:
-    """The child of a :class:`Stream`: each item to the consumer, then its result, through
-    the file ``spill`` where it can be written (a large result moves faster through memory
-    than through the pipe), else through the pipe; then ``after``'s of that result, through
-    the pipe."""
+    """The child of a :class:`Stream`: each item to the consumer; with ``head``, what the
+    consumer hands over before it finishes, through the pipe; then its result, through the
+    file ``spill`` where it can be written (a large result moves faster through memory than
+    through the pipe), else through the pipe."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     for end in parent_ends:  # the parent's ends, inherited: else a pipe never ends here
         end.close()
     items: list[Any] = []
+    handed = False
+
+    def hand_over(value: Any) -> None:
+        nonlocal handed
+        if handed:
+            raise RuntimeError("a Stream's consumer hands over one head only")
+        numbers = {id(item): k for k, item in enumerate(items)}
+        send.send_bytes(b"".join(_frame((True, value), numbers)))
+        handed = True
+        items.append(value)  # the result stands for it by its number, as for the items
+
     try:
         warm = getattr(consumer, "warm", None)
         if warm is not None:  # before the first item comes; if it fails, the items will
             with contextlib.suppress(Exception):
                 warm()
+        idle = getattr(consumer, "idle", None)
         while True:
             message = pickle.loads(receive.recv_bytes())
             if isinstance(message, _End):
                 break
             items.append(message)
             consumer.add(message)
-        ok, value = True, consumer.finish()
+            if idle is not None and not receive.poll():
+                idle()
+        ok, value = True, consumer.finish(hand_over) if head else consumer.finish()
+        if head and not handed:
+            hand_over(None)
     except EOFError:  # the parent went away
         return
     except Exception as err:  # handed to the parent, which raises it
         ok, value = False, _portable(err)
+        if head and not handed:  # the parent waits for the head: the error comes as it
+            with contextlib.suppress(OSError):
+                send.send_bytes(b"".join(_frame((False, value), {})))
+            send.close()
+            return
     numbers = {id(item): k for k, item in enumerate(items)}
     try:
         parts = _frame((ok, value), numbers)
@@ -238,18 +259,6 @@ def _stream(
     send.send(spilled)
     if not spilled:
         send.send_bytes(b"".join(parts))
-    del parts
-    if ok and after is not None:
-        try:
-            later: tuple[bool, object] = True, after(value)
-        except Exception as err:  # handed to the parent, which raises it
-            later = False, _portable(err)
-        try:
-            data = pickle.dumps(later, pickle.HIGHEST_PROTOCOL)
-        except Exception as err:
-            data = pickle.dumps((False, _portable(err)), pickle.HIGHEST_PROTOCOL)
-        with contextlib.suppress(OSError):  # the parent went away, or no longer wants it
-            send.send_bytes(data)
     send.close()
 
 
@@ -266,15 +275,19 @@ class Stream:
     (``quadc compile`` times and samples the planner's pieces as it settles them).
 
     ``consumer.add(item)`` runs in the child for each item :meth:`add` sends (items must
-    pickle; each is pickled when it is added, so later changes to it are not seen), then
+    pickle; each is pickled when it is added, so later changes to it are not seen), and
+    ``consumer.idle()``, if it has one, after an item when no other is waiting; then
     :meth:`result` is ``consumer.finish()``'s. In the result the items stand for themselves:
     the parent's own objects, not copies. Where ``fork`` is not available, or with
     ``fork=False``, the consumer runs here, at each :meth:`add`.
 
-    With ``after``, the child goes on once it has handed over the result: :meth:`later` is
-    ``after(result)``, worked out meanwhile (``quadc compile`` encodes a file of the table
-    there while it checks the table); it must pickle. :meth:`cancel` stops it if it is not
-    wanted.
+    With ``head``, ``consumer.finish(hand_over)`` may hand a first part of its result over
+    before it is done, by calling ``hand_over(value)`` once: :meth:`head` gives it as soon as
+    it comes (``quadc compile`` takes the samples so, to start encoding them while the time
+    law's process works out the rest). In the result that value stands for itself, as the
+    items do: it is not sent twice.
+
+    :meth:`cancel` stops the work if it is not wanted.
     """
 
     def __init__(
@@ -282,13 +295,14 @@ class Stream:
         consumer: _Consumer,
         *,
         fork: bool = True,
-        after: Callable[[Any], Any] | None = None,
+        head: bool = False,
     ) -> None:
         self._consumer = consumer
-        self._after = after
+        self._head = head
         self._value: Any = None
-        #: Where the stream is: "open" (items go in), "result" (its result taken, the work
-        #: after it to come), "done".
+        self._late_error: Exception | None = None
+        #: Where the stream is: "open" (items go in), "head" (its head taken), "result"
+        #: (its result taken).
         self._state = "open"
         self._items: list[Any] = []
         self._process = None
@@ -311,7 +325,7 @@ class Stream:
                     consumer,
                     self._spill,
                     (self._send, self._receive),
-                    after,
+                    head,
                 ),
                 daemon=True,
             )
@@ -347,26 +361,80 @@ class Stream:
         self._items.append(item)
         self._queue.put(pickle.dumps(item, pickle.HIGHEST_PROTOCOL))
 
+    def _no_more_items(self) -> None:
+        """Tell the child that every item is in, once the sender has sent them."""
+        self._queue.put(pickle.dumps(_End()))
+        self._queue.put(None)
+        self._sender.join()
+        # Where an item could not be sent, the child has most likely failed on an earlier
+        # one and gone: its error, if it sent it, is the one to raise.
+        self._send.close()
+
+    def _lost(self) -> NoReturn:
+        """Raise what the child's pipe ending before what was asked came means."""
+        if self._failure is not None:
+            raise self._not_handed() from self._failure
+        raise RuntimeError(_ended_without_result(self._process)) from None
+
+    def head(self) -> Any:
+        """What the consumer handed over before its result (``head``), once every item is in;
+        None if it handed nothing over.
+
+        Raises:
+            whatever the consumer raised before; RuntimeError as :meth:`result`.
+        """
+        if not self._head:
+            raise RuntimeError("this Stream has no head")
+        if self._state != "open":
+            raise RuntimeError("this Stream's head was taken already")
+        self._state = "head"
+        if self._process is None:
+            kept: list[Any] = []
+            try:
+                self._value = self._consumer.finish(kept.append)
+            except Exception as err:
+                if not kept:
+                    raise
+                self._late_error = err  # after the head: result() raises it, as in a child
+            return kept[0] if kept else None
+        try:
+            self._no_more_items()
+            try:
+                data, buffers = _unframe(memoryview(self._receive.recv_bytes()))
+            except EOFError:
+                self._lost()
+            ok, value = _ToItem(io.BytesIO(data), self._items, buffers).load()
+            if not ok:
+                raise value
+        except BaseException:
+            self.cancel()
+            raise
+        self._items.append(value)  # as the child did: the result stands for it so
+        return value
+
     def result(self) -> Any:
-        """The consumer's result, once it has every item.
+        """The consumer's result, once it has every item (with ``head``, after the head,
+        which is taken here if it was not).
 
         Raises:
             whatever the consumer raised; RuntimeError if the child process died or an
             item could not be sent.
         """
-        if self._state != "open":
+        if self._head and self._state == "open":
+            self.head()
+        if self._state not in ("open", "head"):
             raise RuntimeError("this Stream's result was taken already")
+        handed = self._state == "head"
         self._state = "result"
         if self._process is None:
-            self._value = self._consumer.finish()
+            if not handed:
+                self._value = self._consumer.finish()
+            if self._late_error is not None:
+                raise self._late_error
             return self._value
         try:
-            self._queue.put(pickle.dumps(_End()))
-            self._queue.put(None)
-            self._sender.join()
-            # Where an item could not be sent, the child has most likely failed on an
-            # earlier one and gone: its error, if it sent it, is the one to raise.
-            self._send.close()
+            if not handed:
+                self._no_more_items()
             try:
                 spilled = self._receive.recv()
                 if spilled:
@@ -381,16 +449,15 @@ class Stream:
                 else:
                     data, buffers = _unframe(memoryview(self._receive.recv_bytes()))
             except EOFError:
-                if self._failure is not None:
-                    raise self._not_handed() from self._failure
-                raise RuntimeError(_ended_without_result(self._process)) from None
+                self._lost()
         except BaseException:
             self.cancel()  # Ctrl-C or an error here: the child's work is not wanted
             raise
         self._remove_spill()
-        if self._after is None:
+        try:
+            ok, value = _ToItem(io.BytesIO(data), self._items, buffers).load()
+        finally:
             self._end()
-        ok, value = _ToItem(io.BytesIO(data), self._items, buffers).load()
         if not ok:
             self.cancel()
             raise value
@@ -403,39 +470,6 @@ class Stream:
         return RuntimeError(
             f"an item could not be handed to the background process: {self._failure}"
         )
-
-    def later(self) -> Any:
-        """``after``'s result, once :meth:`result` has been taken.
-
-        Raises:
-            whatever ``after`` raised; RuntimeError if the child process died.
-        """
-        if self._after is None:
-            raise RuntimeError("this Stream has no work after its result")
-        if self._state != "result":
-            raise RuntimeError(
-                "this Stream's result is not taken yet"
-                if self._state == "open"
-                else "this Stream's work after its result was taken already"
-            )
-        self._state = "done"
-        if self._process is None:
-            return self._after(self._value)
-        try:
-            try:
-                ok, value = pickle.loads(self._receive.recv_bytes())
-            except EOFError:
-                raise RuntimeError(
-                    "the background process ended after handing over its result, before "
-                    f"the work after it was done (exit code {_exit_code(self._process)})"
-                ) from None
-        except BaseException:
-            self.cancel()
-            raise
-        self._end()
-        if not ok:
-            raise value
-        return value
 
     def _end(self) -> None:
         """The child has sent all it had: let it go."""
