@@ -63,6 +63,10 @@ def library_errors(func: F) -> F:
         except (click.ClickException, click.exceptions.Exit, click.Abort):
             raise
         except Exception as error:  # an internal error: exit 3, never a bare traceback
+            if isinstance(error.__cause__ or error.__context__, KeyboardInterrupt):
+                # Ctrl-C while a compiled kernel ran: the interrupt comes out of it as a
+                # SystemError ("returned a result with an exception set"). It is Ctrl-C.
+                raise KeyboardInterrupt from None
             trace = "".join(traceback.format_exception(error)[-3:])
             click.echo(f"internal error: {type(error).__name__}: {error}\n{trace}", err=True)
             sys.exit(3)

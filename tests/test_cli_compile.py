@@ -196,3 +196,28 @@ def test_the_script_still_runs_the_atexit_handlers(tmp_path):
     )
     assert done.returncode == 0, done.stderr
     assert mark.read_text() == "yes"
+
+
+def test_ctrl_c_inside_a_compiled_kernel_is_ctrl_c_not_an_internal_error(tmp_path, monkeypatch):
+    # A SIGINT while a numba kernel runs comes out of the kernel as a SystemError whose cause
+    # is the KeyboardInterrupt: the user pressed Ctrl-C, and is told so (exit 1), with nothing
+    # written. Any other unexpected error stays an internal error (exit 3).
+    import quadc.compiler
+
+    def interrupted(*args, **kwargs):
+        try:
+            raise KeyboardInterrupt
+        except KeyboardInterrupt as err:
+            raise SystemError("CPUDispatcher(...) returned a result with an exception set") from err
+
+    monkeypatch.setattr(quadc.compiler, "compile_mission", interrupted)
+    result = _run("compile", GAP, "-o", str(tmp_path / "out"))
+    assert result.exit_code == 1 and "Aborted!" in result.output
+    assert "internal error" not in result.output and not (tmp_path / "out").exists()
+
+    def broken(*args, **kwargs):
+        raise SystemError("something else")
+
+    monkeypatch.setattr(quadc.compiler, "compile_mission", broken)
+    result = _run("compile", GAP, "-o", str(tmp_path / "out"))
+    assert result.exit_code == 3 and "internal error: SystemError: something else" in result.output
