@@ -252,8 +252,8 @@ def _slope_under(terrain: Terrain, piece: Piece) -> float:
 #: 1000 rows, 2.07 s at 2000, 1.98 s at 3000 and at 4000, 2.01 s at 8000); more rows only
 #: hold more memory at once.
 CHECK_BATCH = 3000
-#: Rows pending at which :class:`TimeLaw` computes their quantities even with more pieces
-#: waiting (:meth:`TimeLaw.idle`): what one batch may hold at most.
+#: Rows pending at which :class:`TimeLaw` computes the quantities of a batch even with more
+#: pieces waiting (:meth:`TimeLaw.idle`): what the pending pieces may hold at most.
 CHECK_BACKLOG = 4 * CHECK_BATCH
 
 
@@ -387,19 +387,22 @@ class TimeLaw:
             gait = np.full(local.size, piece.gait, dtype=object)
             self._pending.append((piece, points, configuration, gait))
             if self._pending_rows() >= CHECK_BACKLOG:
-                self._check_pending()
+                self._check_pending(CHECK_BATCH)
 
     def _pending_rows(self) -> int:
         return sum(p[1].joints.shape[0] for p in self._pending)
 
-    def idle(self) -> None:
+    def idle(self) -> bool:
         """Called between pieces when no other is waiting (a :class:`~quadc.io.background.
-        Stream`'s child does): the quantities of the pending rows, once they are CHECK_BATCH.
-        While pieces wait, they are timed first: at the build's end the samples are then
-        known, and handed over, sooner (:meth:`finish`), and the quantities of the last
-        pieces are worked out while the files are encoded from them."""
-        if self._pending_rows() >= CHECK_BATCH:
-            self._check_pending()
+        Stream`'s child does): the quantities of the first CHECK_BATCH pending rows, if
+        there are so many; returns whether it worked them out. While pieces wait, they are
+        timed first, and a batch under way is never more than CHECK_BATCH rows: at the
+        build's end the samples are known, and handed over, sooner (:meth:`finish`), and the
+        quantities of the last pieces are worked out while the files are encoded from them."""
+        if self._pending_rows() < CHECK_BATCH:
+            return False
+        self._check_pending(CHECK_BATCH)
+        return True
 
     def _quantities(self, rows: list[tuple[PathPoints, np.ndarray, np.ndarray]]) -> dict[str, Any]:
         """The checks' per-sample quantities of rows (each sample's are its own, so any rows
@@ -423,16 +426,22 @@ class TimeLaw:
         )
         return per_sample(CheckContext(table, self.terrain, self.robot, self.limits))
 
-    def _check_pending(self) -> None:
+    def _check_pending(self, rows: int | None = None) -> None:
+        """The quantities of the pending pieces, as one batch: all of them, or the first
+        that hold ``rows`` rows (at least one piece)."""
         if not self._pending:
             return
-        self._batches.append(self._quantities([(p, c, g) for _, p, c, g in self._pending]))
+        count = len(self._pending)
+        if rows is not None:
+            held = np.cumsum([points.joints.shape[0] for _, points, _, _ in self._pending])
+            count = min(int(np.searchsorted(held, rows)) + 1, count)
+        taken, self._pending = self._pending[:count], self._pending[count:]
+        self._batches.append(self._quantities([(p, c, g) for _, p, c, g in taken]))
         batch, start = len(self._batches) - 1, 0
-        for piece, points, configuration, gait in self._pending:
-            rows = slice(start, start + points.joints.shape[0])
-            self._parts[id(piece)] = points, configuration, gait, batch, rows
-            start = rows.stop
-        self._pending = []
+        for piece, points, configuration, gait in taken:
+            there = slice(start, start + points.joints.shape[0])
+            self._parts[id(piece)] = points, configuration, gait, batch, there
+            start = there.stop
 
     def finish(
         self, hand_over: Callable[[Samples], None] | None = None

@@ -378,20 +378,22 @@ def test_a_streams_result_takes_its_head_first_when_nobody_did(fork):
 
 
 class _Idle(_Collect):
-    """A Stream consumer that records how many items it had each time it was idle, and
-    takes ``pause`` [s] over each item."""
+    """A Stream consumer that records how many items it had each time it was idle, takes
+    ``pause`` [s] over each item, and has ``work`` idle calls' worth of work to do."""
 
-    def __init__(self, pause: float = 0.0) -> None:
+    def __init__(self, pause: float = 0.0, work: int = 0) -> None:
         super().__init__()
-        self.pause = pause
+        self.pause, self.work = pause, work
         self.idle_at: list[int] = []
 
     def add(self, item: object) -> None:
         time.sleep(self.pause)
         super().add(item)
 
-    def idle(self) -> None:
+    def idle(self) -> bool:
         self.idle_at.append(len(self.items))
+        self.work -= 1
+        return self.work >= 0
 
     def finish(self) -> list[int]:
         return self.idle_at
@@ -404,6 +406,12 @@ def test_a_streams_consumer_is_told_when_no_item_is_waiting_and_only_then():
         slow.add(k)
         time.sleep(0.1)
     assert slow.result() == [1, 2, 3, 4, 5]
+    # With work to do, idle again and again while nothing waits, until it has none.
+    working = Stream(_Idle(work=3))
+    for k in range(2):
+        working.add(k)
+        time.sleep(0.1)
+    assert working.result() == [1, 1, 1, 1, 2]
     # 100 items at once to a consumer that takes 20 ms over each: they wait in the pipe,
     # and it is idle only where it has caught up, if ever.
     busy = Stream(_Idle(pause=0.02))

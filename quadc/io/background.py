@@ -228,8 +228,8 @@ def _stream(
                 break
             items.append(message)
             consumer.add(message)
-            if idle is not None and not receive.poll():
-                idle()
+            while idle is not None and not receive.poll() and idle():
+                pass
         ok, value = True, consumer.finish(hand_over) if head else consumer.finish()
         if head and not handed:
             hand_over(None)
@@ -276,7 +276,8 @@ class Stream:
 
     ``consumer.add(item)`` runs in the child for each item :meth:`add` sends (items must
     pickle; each is pickled when it is added, so later changes to it are not seen), and
-    ``consumer.idle()``, if it has one, after an item when no other is waiting; then
+    ``consumer.idle()``, if it has one, after an item while no other is waiting and for as
+    long as it returns True (it has done some work); then
     :meth:`result` is ``consumer.finish()``'s. In the result the items stand for themselves:
     the parent's own objects, not copies. Where ``fork`` is not available, or with
     ``fork=False``, the consumer runs here, at each :meth:`add`.
