@@ -24,7 +24,6 @@ from __future__ import annotations
 
 import contextlib
 import ctypes
-import ctypes.util
 import gc
 from collections.abc import Iterator
 
@@ -44,9 +43,10 @@ def keep_freed_memory() -> bool:
     """Set the allocator's thresholds (see the module's docstring) for this process and the
     processes it forks. Returns whether it could: False where the C library has no
     ``mallopt`` (macOS) or refuses the values."""
-    name = ctypes.util.find_library("c")
     try:
-        libc = ctypes.CDLL(name)
+        # The symbols the process has loaded, the C library's among them: no search for
+        # the library by name (ctypes.util.find_library runs ldconfig in a subprocess).
+        libc = ctypes.CDLL(None)
         mallopt = libc.mallopt
     except (OSError, AttributeError, TypeError):
         return False
