@@ -51,6 +51,20 @@ class Failed(click.ClickException):
             click.echo(f"error: {self.message}", err=True)
 
 
+def _interrupted(error: BaseException) -> bool:
+    """Whether an error was caused by Ctrl-C: one that comes through a compiled kernel is a
+    SystemError ("returned a result with an exception set") whose cause is the interrupt, or
+    one that another such SystemError caused (a kernel inside a kernel's argument unpickling)."""
+    seen: set[int] = set()
+    cause: BaseException | None = error
+    while cause is not None and id(cause) not in seen:
+        if isinstance(cause, KeyboardInterrupt):
+            return True
+        seen.add(id(cause))
+        cause = cause.__cause__ or cause.__context__
+    return False
+
+
 def library_errors(func: F) -> F:
     """Turn QuadcError into CliError; anything unexpected into exit 3 with a short report."""
 
@@ -63,9 +77,7 @@ def library_errors(func: F) -> F:
         except (click.ClickException, click.exceptions.Exit, click.Abort):
             raise
         except Exception as error:  # an internal error: exit 3, never a bare traceback
-            if isinstance(error.__cause__ or error.__context__, KeyboardInterrupt):
-                # Ctrl-C while a compiled kernel ran: the interrupt comes out of it as a
-                # SystemError ("returned a result with an exception set"). It is Ctrl-C.
+            if _interrupted(error):
                 raise KeyboardInterrupt from None
             trace = "".join(traceback.format_exception(error)[-3:])
             click.echo(f"internal error: {type(error).__name__}: {error}\n{trace}", err=True)

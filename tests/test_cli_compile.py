@@ -210,10 +210,17 @@ def test_ctrl_c_inside_a_compiled_kernel_is_ctrl_c_not_an_internal_error(tmp_pat
         except KeyboardInterrupt as err:
             raise SystemError("CPUDispatcher(...) returned a result with an exception set") from err
 
-    monkeypatch.setattr(quadc.compiler, "compile_mission", interrupted)
-    result = _run("compile", GAP, "-o", str(tmp_path / "out"))
-    assert result.exit_code == 1 and "Aborted!" in result.output
-    assert "internal error" not in result.output and not (tmp_path / "out").exists()
+    def interrupted_twice(*args, **kwargs):  # through a kernel's unpickling of its argument
+        try:
+            interrupted()
+        except SystemError as err:
+            raise SystemError("CPUDispatcher(...) returned a result with an exception set") from err
+
+    for fails in (interrupted, interrupted_twice):
+        monkeypatch.setattr(quadc.compiler, "compile_mission", fails)
+        result = _run("compile", GAP, "-o", str(tmp_path / "out"))
+        assert result.exit_code == 1 and "Aborted!" in result.output
+        assert "internal error" not in result.output and not (tmp_path / "out").exists()
 
     def broken(*args, **kwargs):
         raise SystemError("something else")
