@@ -38,6 +38,7 @@ from __future__ import annotations
 
 import itertools
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 from typing import Any
 
@@ -272,15 +273,11 @@ def _derivatives(q: np.ndarray, arc: np.ndarray) -> tuple[np.ndarray, np.ndarray
     with the spacing's coefficients worked out once for both (``np.gradient`` takes ~0.1 ms
     a call, most of it checking its arguments; the time law calls it twice a piece)."""
     dx = np.diff(arc)
+    interior: Callable[[np.ndarray], np.ndarray]
     if (dx == dx[0]).all():  # NumPy's uniform case
-        step = dx[0]
 
-        def gradient(f: np.ndarray) -> np.ndarray:
-            out = np.empty_like(f)
-            out[1:-1] = (f[2:] - f[:-2]) / (2.0 * step)
-            out[0] = (f[1] - f[0]) / step
-            out[-1] = (f[-1] - f[-2]) / step
-            return out
+        def interior(f: np.ndarray) -> np.ndarray:
+            return (f[2:] - f[:-2]) / (2.0 * dx[0])
 
     else:
         dx1, dx2 = dx[:-1], dx[1:]
@@ -288,12 +285,15 @@ def _derivatives(q: np.ndarray, arc: np.ndarray) -> tuple[np.ndarray, np.ndarray
         b = ((dx2 - dx1) / (dx1 * dx2))[:, None]
         c = (dx1 / (dx2 * (dx1 + dx2)))[:, None]
 
-        def gradient(f: np.ndarray) -> np.ndarray:
-            out = np.empty_like(f)
-            out[1:-1] = a * f[:-2] + b * f[1:-1] + c * f[2:]
-            out[0] = (f[1] - f[0]) / dx[0]
-            out[-1] = (f[-1] - f[-2]) / dx[-1]
-            return out
+        def interior(f: np.ndarray) -> np.ndarray:
+            return a * f[:-2] + b * f[1:-1] + c * f[2:]
+
+    def gradient(f: np.ndarray) -> np.ndarray:
+        out = np.empty_like(f)
+        out[1:-1] = interior(f)
+        out[0] = (f[1] - f[0]) / dx[0]  # the ends as NumPy takes them, in either case
+        out[-1] = (f[-1] - f[-2]) / dx[-1]
+        return out
 
     d1 = gradient(q)
     return d1, gradient(d1)
