@@ -387,16 +387,26 @@ def _distances_at(
 ) -> np.ndarray:
     """Exact distances (m,) of shapes ``first[k]`` and ``second[k]`` (:func:`pair_distances`)
     at sample ``rows[k]``, their placements ``placements[at_first[k]]`` and
-    ``placements[at_second[k]]``: stacked shape-major, then taken by (shape, sample)."""
-    rotations = np.stack([p.rotation for p in placements])  # (G, N, 3, 3)
-    origins = np.stack([p.origin for p in placements])  # (G, N, 3)
+    ``placements[at_second[k]]``."""
     return pair_distances(
         geom,
         first,
         second,
-        Placement(rotations[at_first, rows], origins[at_first, rows]),
-        Placement(rotations[at_second, rows], origins[at_second, rows]),
+        _gather(placements, at_first, rows),
+        _gather(placements, at_second, rows),
     )
+
+
+def _gather(placements: Sequence[Placement], at: np.ndarray, rows: np.ndarray) -> Placement:
+    """The placements ``placements[at[k]]`` at sample ``rows[k]`` (m,), taken shape by shape:
+    stacking every shape's placements first would copy all their samples for a few."""
+    rotation = np.empty((rows.shape[0], 3, 3))
+    origin = np.empty((rows.shape[0], 3))
+    for g in np.unique(at).tolist():
+        mine = np.flatnonzero(at == g)
+        rotation[mine] = placements[g].rotation[rows[mine]]
+        origin[mine] = placements[g].origin[rows[mine]]
+    return Placement(rotation, origin)
 
 
 def pair_distances(
