@@ -98,6 +98,16 @@ def test_a_repeated_value_is_written_again_as_itself_signed_zeros_too() -> None:
     assert np.array_equal(np.signbit(parse_csv(data).joints[:, 0]), np.arange(table.n) % 3 == 0)
 
 
+@pytest.mark.parametrize("block", [1, 2, 7])
+def test_rows_encoded_by_blocks_are_the_rows_of_the_table(
+    block: int, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    table = body_shift_table()
+    monkeypatch.setattr("quadc.io.csv.BLOCK_ROWS", block)
+    assert table.n % block != 0 or block == 1  # a last block shorter than the others
+    assert csv_bytes(table) == _csv_row_by_row(table)
+
+
 @given(trajectories())
 def test_round_trip_of_any_table(traj: Trajectory) -> None:
     data = csv_bytes(traj)

@@ -26,7 +26,7 @@ from quadc.io.csv import csv_bytes, parse_csv
 from quadc.io.mcap import (
     EPOCH_NS,
     _CdrWriter,
-    _link_transforms,
+    _moving_transforms,
     _state_json,
     _state_texts,
     _string_messages,
@@ -98,6 +98,15 @@ def test_round_trip_of_any_table(traj: Trajectory) -> None:
 
 
 def test_same_table_gives_same_bytes(table: Trajectory, robot: Robot, data: bytes) -> None:
+    assert mcap_bytes(table, robot) == data
+
+
+@pytest.mark.parametrize("block", [1, 7])
+def test_samples_encoded_by_blocks_give_the_same_bytes(
+    block: int, table: Trajectory, robot: Robot, data: bytes, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    assert (table.n > block and table.n % block != 0) or block == 1
+    monkeypatch.setattr("quadc.io.mcap.BLOCK_SAMPLES", block)
     assert mcap_bytes(table, robot) == data
 
 
@@ -304,14 +313,14 @@ def test_tf_by_mcap_ros2_matches_kinematics(path: Path, table: Trajectory, robot
                 np.testing.assert_allclose(poses[name][1], kin.rotations[name][k], atol=1e-12)
 
 
-def test_link_transforms_compose_to_the_kinematics_for_any_angles(robot: Robot) -> None:
+def test_moving_transforms_compose_to_the_kinematics_for_any_angles(robot: Robot) -> None:
     # Angles past ±π too (a table from any CSV can be exported): the same rotation, w >= 0.
     joints = np.random.default_rng(7).uniform(-4.0, 4.0, (200, 12))
     joints[:3] = [[np.pi] * 12, [-np.pi] * 12, [0.0] * 12]
     n = joints.shape[0]
     kin = robot.kinematics(np.zeros((n, 3)), np.tile([0.0, 0.0, 0.0, 1.0], (n, 1)), joints)
     poses = {"base": (np.zeros((n, 3)), np.tile(np.eye(3), (n, 1, 1)))}
-    for parent, child, pose in _link_transforms(robot, joints).moving:
+    for parent, child, pose in _moving_transforms(robot, joints):
         assert np.all(pose[:, 6] >= 0.0)
         np.testing.assert_allclose(np.linalg.norm(pose[:, 3:], axis=1), 1.0, atol=1e-15)
         p_parent, r_parent = poses[parent]

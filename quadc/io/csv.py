@@ -40,6 +40,8 @@ _FLOAT_COLUMNS: tuple[str, ...] = (
 )
 _FLAG_COLUMNS: tuple[str, ...] = (*CONTACT_COLUMNS, "body_contact")
 _LABEL_COLUMNS: tuple[str, ...] = ("configuration", "gait")
+#: Rows joined and encoded together (:func:`csv_bytes`).
+BLOCK_ROWS = 2048
 # A decimal number as repr and %.17g print it; float() alone would also take "1_0", " 1",
 # "nan" and "infinity".
 _NUMBER = re.compile(r"[+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?")
@@ -74,9 +76,16 @@ def csv_bytes(traj: Trajectory) -> bytes:
     columns.extend(np.where(flags[:, j], "1", "0").astype(object) for j in range(flags.shape[1]))
     columns.append(np.asarray(traj.configuration, dtype=object))
     columns.append(np.asarray(traj.gait, dtype=object))
-    lines.extend(",".join(row) for row in np.stack(columns, axis=1).tolist())
-    lines.append("")
-    return "\n".join(lines).encode("utf-8")
+    # The rows BLOCK_ROWS at a time, each block encoded before the next is joined: a whole
+    # table's rows as Python lists and strings at once took 100 MB on course, every new page
+    # of it a page fault.
+    parts = ["\n".join(lines).encode("utf-8")]
+    for begin in range(0, traj.n, BLOCK_ROWS):
+        cells = [c[begin : begin + BLOCK_ROWS].tolist() for c in columns]
+        text = "\n".join(",".join(row) for row in zip(*cells, strict=True))
+        parts.append(("\n" + text).encode("utf-8"))
+    parts.append(b"\n")
+    return b"".join(parts)
 
 
 def write_csv(traj: Trajectory, path: str | Path, overwrite: bool = False) -> None:

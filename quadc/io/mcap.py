@@ -326,6 +326,19 @@ def _float_bytes(values: np.ndarray) -> np.ndarray:
     return rows.view(np.uint8).reshape(rows.shape[0], -1)
 
 
+#: Samples whose per-sample messages are encoded together (:func:`mcap_bytes`): about
+#: 2.5 MB of messages, two chunks' worth.
+BLOCK_SAMPLES = 1024
+
+
+def _copies(layout: np.ndarray, n: int) -> np.ndarray:
+    """n copies (n, L) of a message's bytes (L,), to write each sample's fields into
+    (broadcast into place: four to six times faster than ``np.tile``'s byte repeats)."""
+    rows = np.empty((n, layout.shape[0]), dtype=np.uint8)
+    rows[:] = layout
+    return rows
+
+
 # The per-sample messages have one layout for every sample (the same frame and joint names),
 # so each is encoded once with zeros and the N samples' stamps and floats are written into
 # copies at their byte offsets: the same bytes as encoding each message, at numpy speed.
@@ -344,7 +357,7 @@ def _tf_messages(
         cdr.string(child)
         pose_at.append(cdr.here(8))
         cdr.float64s_fixed(np.zeros(7))
-    rows = np.tile(np.frombuffer(cdr.bytes(), dtype=np.uint8), (len(stamps_ns), 1))
+    rows = _copies(np.frombuffer(cdr.bytes(), dtype=np.uint8), len(stamps_ns))
     stamps = _stamp_bytes(stamps_ns)
     for j in range(len(frames)):
         rows[:, stamp_at[j] : stamp_at[j] + 8] = stamps
@@ -368,7 +381,7 @@ def _joint_state_messages(
     velocity_at = cdr.here(8)
     cdr.float64s_fixed(np.zeros(len(JOINT_NAMES)))
     cdr.uint32(0)
-    rows = np.tile(np.frombuffer(cdr.bytes(), dtype=np.uint8), (len(stamps_ns), 1))
+    rows = _copies(np.frombuffer(cdr.bytes(), dtype=np.uint8), len(stamps_ns))
     width = 8 * len(JOINT_NAMES)
     rows[:, stamp_at : stamp_at + 8] = _stamp_bytes(stamps_ns)
     rows[:, position_at : position_at + width] = _float_bytes(position)
@@ -438,16 +451,9 @@ def _matrix_to_quat(rot: np.ndarray) -> np.ndarray:
     return q / np.linalg.norm(q, axis=1, keepdims=True)
 
 
-@dataclass(frozen=True)
-class _Transforms:
-    """Parent→child poses (N, 7) [x y z qx qy qz qw] of the moving links, and the fixed ones."""
-
-    moving: list[tuple[str, str, np.ndarray]]
-    fixed: list[tuple[str, str, np.ndarray]]
-
-
-def _link_transforms(robot: Robot, joints: np.ndarray) -> _Transforms:
-    """Link-to-link transforms from the robot's kinematics, independent of the base pose.
+def _moving_transforms(robot: Robot, joints: np.ndarray) -> list[tuple[str, str, np.ndarray]]:
+    """Parent→child poses (N, 7) [x y z qx qy qz qw] of the moving links from the robot's
+    kinematics, independent of the base pose.
 
     Each moving link sits at its joint's fixed offset in its parent and turns about the
     joint's coordinate axis (:attr:`~quadc.robot.Robot.chain`): by ``q`` about axis ``k`` the
@@ -467,8 +473,13 @@ def _link_transforms(robot: Robot, joints: np.ndarray) -> _Transforms:
             pose[:, 3 + axes[joint]] = sign[:, joint] * np.sin(half[:, joint])
             pose[:, 6] = sign[:, joint] * np.cos(half[:, joint])
             moving.append((parent, child, pose))
-    # The fixed joints as the URDF places them: Pinocchio's frame placements relative to the
-    # parent link (the SHANK for a foot, the base for a wheel), rotation included.
+    return moving
+
+
+def _fixed_transforms(robot: Robot) -> list[tuple[str, str, np.ndarray]]:
+    """Parent→child poses (7,) of the fixed joints as the URDF places them: Pinocchio's frame
+    placements relative to the parent link (the SHANK for a foot, the base for a wheel),
+    rotation included."""
     fixed = []
     for parent, child in [(f"{leg}_SHANK", f"{leg}_FOOT") for leg in LEGS] + [
         (BASE_FRAME, f"{leg}_WHEEL") for leg in LEGS
@@ -476,7 +487,7 @@ def _link_transforms(robot: Robot, joints: np.ndarray) -> _Transforms:
         placement = robot.model.frames[robot.model.getFrameId(child)].placement
         quat = _matrix_to_quat(np.asarray(placement.rotation)[None])[0]
         fixed.append((parent, child, np.concatenate([placement.translation, quat])))
-    return _Transforms(moving, fixed)
+    return fixed
 
 
 def sample_stamps_ns(traj: Trajectory) -> list[int]:
@@ -579,7 +590,7 @@ def _trajectory_message(stamps_ns: list[int], joints: np.ndarray, velocity: np.n
     stamp_at = template.here(4) - 4
     template.stamp(0)
     layout = np.frombuffer(template.bytes()[4:], dtype=np.uint8)
-    rows = np.tile(layout, (len(stamps_ns) - 1, 1))
+    rows = _copies(layout, len(stamps_ns) - 1)
     width = 8 * len(JOINT_NAMES)
     rows[:, positions_at : positions_at + width] = _float_bytes(joints[1:])
     rows[:, velocities_at : velocities_at + width] = _float_bytes(velocity[1:])
@@ -607,7 +618,6 @@ def mcap_bytes(traj: Trajectory, robot: Robot) -> bytes:
             "(quadc export --robot URDF)",
         )
     stamps = sample_stamps_ns(traj)
-    transforms = _link_transforms(robot, traj.joints)
     # Joint angles near the float range make differences overflow to Inf: a meaningless table
     # the checker refuses, not a reason to stop writing it.
     with np.errstate(over="ignore", invalid="ignore"):
@@ -636,8 +646,9 @@ def mcap_bytes(traj: Trajectory, robot: Robot) -> bytes:
     file.metadata(METADATA_NAME, traj.meta.fields())
 
     start = stamps[0]
-    static = [(parent, child) for parent, child, _ in transforms.fixed]
-    static_poses = np.stack([pose for _, _, pose in transforms.fixed])[None]
+    fixed = _fixed_transforms(robot)
+    static = [(parent, child) for parent, child, _ in fixed]
+    static_poses = np.stack([pose for _, _, pose in fixed])[None]
     once = [
         (TOPIC_ROBOT_DESCRIPTION, _string_messages([robot.urdf_text])[0]),
         (TOPIC_TF_STATIC, _tf_messages(np.array([start]), static, static_poses)[0]),
@@ -651,19 +662,30 @@ def mcap_bytes(traj: Trajectory, robot: Robot) -> bytes:
     )
 
     stamp_array = np.array(stamps, dtype=np.int64)
-    joint_states = _joint_state_messages(stamp_array, traj.joints, velocity)
-    frames = [(ODOM_FRAME, BASE_FRAME)] + [(p, c) for p, c, _ in transforms.moving]
-    poses = np.stack([odom_to_base] + [pose for _, _, pose in transforms.moving], axis=1)
-    tfs = _tf_messages(stamp_array, frames, poses)
-    states = _string_messages(_state_texts(traj))
-    # Per sample: its joint state, its transforms, its state, in that order.
+    frames = [(ODOM_FRAME, BASE_FRAME)] + [
+        (p, c) for p, c, _ in _moving_transforms(robot, traj.joints[:0])
+    ]
+    texts = _state_texts(traj)
+    # Per sample: its joint state, its transforms, its state, in that order; encoded
+    # BLOCK_SAMPLES at a time, so that what is made is compressed before more is (the same
+    # bytes as all at once, in a fifth of the memory: each new page costs a page fault).
     per_sample = (TOPIC_JOINT_STATES, TOPIC_TF, TOPIC_STATE)
-    file.messages(
-        [channel_ids[topic] for topic in per_sample] * traj.n,
-        [ns for ns in stamps for _ in per_sample],
-        [m for row in zip(joint_states, tfs, states, strict=True) for m in row],
-        [k for k in range(traj.n) for _ in per_sample],
-    )
+    ids = [channel_ids[topic] for topic in per_sample]
+    for begin in range(0, traj.n, BLOCK_SAMPLES):
+        block = slice(begin, begin + BLOCK_SAMPLES)
+        joint_states = _joint_state_messages(
+            stamp_array[block], traj.joints[block], velocity[block]
+        )
+        moving = _moving_transforms(robot, traj.joints[block])
+        poses = np.stack([odom_to_base[block]] + [pose for _, _, pose in moving], axis=1)
+        tfs = _tf_messages(stamp_array[block], frames, poses)
+        states = _string_messages(texts[block])
+        file.messages(
+            ids * len(states),
+            [ns for ns in stamps[block] for _ in per_sample],
+            [m for row in zip(joint_states, tfs, states, strict=True) for m in row],
+            [k for k in range(begin, begin + len(states)) for _ in per_sample],
+        )
     return file.finish()
 
 
