@@ -20,7 +20,8 @@ import numpy as np
 
 from quadc import __version__
 from quadc.capability import check_capability
-from quadc.check import CheckReport, per_sample, run_checks
+from quadc.check import CHECKS, WITHOUT_PER_SAMPLE, CheckReport, per_sample
+from quadc.check import report as check_report
 from quadc.check.context import CheckContext, join_rows, take_rows
 from quadc.configurations import Configuration, standard_posture
 from quadc.gaits.builder import GaitBuilder, GaitError
@@ -316,7 +317,7 @@ class TimeLaw:
 
     With ``checks``, the checks' costliest per-sample quantities (:data:`quadc.check.
     PER_SAMPLE`) are computed too, CHECK_BATCH rows at a time (:meth:`idle`), and
-    :meth:`finish` gives them for the whole table, for :func:`~quadc.check.run_checks`; the
+    :meth:`finish` gives them for the whole table, for the check (:func:`~quadc.check.report`); the
     rows of the first and the last piece (which hold the rests) and of any piece timed again
     are computed at the end.
     """
@@ -640,9 +641,13 @@ def compile_mission(
             else:
                 made[name] = encode
         files = Encoded(made, tuple(cancels))
+        # Meanwhile the checks that need none of the quantities still to come.
+        context = CheckContext(trajectory, terrain, robot, mission.limits)
+        done = {name: CHECKS[name](context) for name in WITHOUT_PER_SAMPLE}
         resampled, given = law.result()
         assert resampled is samples  # handed over once: the result stands for it
-        report = run_checks(trajectory, terrain, robot, mission.limits, given=given)
+        context.give(given)
+        report = check_report(context, done=done)
     except BaseException:  # Ctrl-C, a failed fork, an error: nothing of it is left running
         _cancel_all(tuple(cancels))
         raise

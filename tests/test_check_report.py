@@ -170,3 +170,31 @@ def test_the_costliest_quantities_of_parts_of_a_table_join_into_the_wholes():
     # Given to the check, they are what it uses.
     given = run_checks(traj, result.terrain, result.robot, result.mission.limits, given=whole)
     assert given.to_json() == report(ctx).to_json()
+
+
+def test_the_checks_before_the_quantities_need_none_and_the_report_is_the_same():
+    # quadc compile runs WITHOUT_PER_SAMPLE's checks while the time law's process works out
+    # the last of PER_SAMPLE's quantities, and the others once they are given.
+    from quadc.check import WITHOUT_PER_SAMPLE, CheckContext, CheckResult, per_sample, report
+
+    def refuse(name, compute):
+        raise AssertionError(f"{name} asked for before it was given")
+
+    table = shift_table()
+    q = table.joints.copy()
+    q[5:9, 0] += 2 * math.pi  # joint limit, speed and acceleration violations
+    for traj in (table, damaged(table, joints=q)):
+        args = (traj, flat_terrain(), packaged_robot())
+        early = CheckContext(*args)
+        early.shared = refuse
+        done = {name: CHECKS[name](early) for name in WITHOUT_PER_SAMPLE}
+        for name in set(CHECKS) - set(WITHOUT_PER_SAMPLE):
+            with pytest.raises(AssertionError, match="asked for before it was given"):
+                CHECKS[name](early)
+        del early.shared
+        quantities = per_sample(CheckContext(*args))
+        early.give(quantities)
+        assert report(early, done=done).to_json() == run_checks(*args, given=quantities).to_json()
+    # What is done is not done again.
+    marker = CheckResult(summary={"marker": 1.0})
+    assert report(CheckContext(*args), done={"joints": marker}).summary["marker"] == 1.0

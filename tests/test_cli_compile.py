@@ -112,13 +112,13 @@ def test_a_table_failing_its_check_is_not_written_and_its_encoding_stops(tmp_pat
 
     import quadc.compiler
 
-    real = quadc.compiler.run_checks
+    real = quadc.compiler.CheckContext
 
-    def strict(trajectory, terrain, robot, limits, **given):  # a margin no static gait keeps
+    def strict(trajectory, terrain, robot, limits, *given):  # a margin no static gait keeps
         limits = dataclasses.replace(limits, stability_margin=0.3)
-        return real(trajectory, terrain, robot, limits, **given)
+        return real(trajectory, terrain, robot, limits, *given)
 
-    monkeypatch.setattr(quadc.compiler, "run_checks", strict)
+    monkeypatch.setattr(quadc.compiler, "CheckContext", strict)
     result = _run("compile", GAP, "-o", str(tmp_path / "out"))
     assert result.exit_code == 1, result.output
     assert "nothing was written" in result.output and "stability" in result.output

@@ -61,6 +61,11 @@ PER_SAMPLE: Mapping[str, Callable[[CheckContext], Any]] = {
 }
 
 
+#: The checks that use none of :data:`PER_SAMPLE`'s quantities: ``quadc compile`` runs them
+#: while the time law's process works out the last of those (:func:`report` ``done``).
+WITHOUT_PER_SAMPLE = ("joints", "stability", "slip", "contact")
+
+
 def per_sample(ctx: CheckContext) -> dict[str, Any]:
     """:data:`PER_SAMPLE`'s quantities of a context."""
     return {name: ctx.shared(name, compute) for name, compute in PER_SAMPLE.items()}
@@ -123,17 +128,23 @@ def report(
     checks: Mapping[str, Callable[[CheckContext], CheckResult]] = CHECKS,
     *,
     fork: bool = False,
+    done: Mapping[str, CheckResult] | None = None,
 ) -> CheckReport:
     """Run checks on a context and gather their results into one report; with ``fork``, on a
-    long table, the checks of :data:`ALONGSIDE` run in a forked process meanwhile."""
+    long table, the checks of :data:`ALONGSIDE` run in a forked process meanwhile. ``done``:
+    the results of some of the checks, already run on this context, by name."""
+    results: dict[str, CheckResult] = dict(done or {})
     alongside = ALONGSIDE if fork and ctx.n >= ALONGSIDE_SAMPLES else ()
     background = Background(
-        {name: functools.partial(f, ctx) for name, f in checks.items() if name in alongside}
+        {
+            name: functools.partial(f, ctx)
+            for name, f in checks.items()
+            if name in alongside and name not in results
+        }
     )
-    results: dict[str, CheckResult] = {}
     try:
         for name, function in checks.items():
-            if name not in alongside:
+            if name not in alongside and name not in results:
                 results[name] = function(ctx)
         results.update(background.result())
     finally:
@@ -190,6 +201,7 @@ __all__ = [
     "ALONGSIDE_SAMPLES",
     "CHECKS",
     "PER_SAMPLE",
+    "WITHOUT_PER_SAMPLE",
     "CheckContext",
     "CheckReport",
     "CheckResult",

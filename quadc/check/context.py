@@ -109,6 +109,13 @@ class CheckContext:
             trajectory.base_position, trajectory.base_quat, trajectory.joints
         )
 
+    def give(self, quantities: Mapping[str, Any]) -> None:
+        """Quantities of :meth:`shared` computed elsewhere for these samples, by name, given
+        after the context was made (``quadc compile``'s come once the checks that need none
+        of them have run: :data:`~quadc.check.WITHOUT_PER_SAMPLE`)."""
+        for name, value in quantities.items():
+            self._shared.setdefault(name, value)
+
     def shared(self, name: str, compute: Callable[[CheckContext], T]) -> T:
         """A per-sample quantity the checks share, computed once (or given): ``compute`` must
         give each sample's rows from that sample alone, so that the rows of a part of the
