@@ -17,7 +17,10 @@ its work is done does not mind; the library itself never calls it.
 them to its end, and the cycles it leaves are few (2,915 objects on course, of ~100,000
 alive). Each full collection walks all that live (0.07-0.09 s on course), and such
 collections came while the time-law process was behind the planner and while its result
-came back, where the user waits for them. What has no cycle is still freed at once.
+came back, where the user waits for them. What has no cycle is still freed at once. When
+the collector is switched back on, what was made meanwhile joins its oldest generation:
+left in the youngest, it was all walked at the first allocation after (0.09-0.12 s as a
+course compile's command returned, 14,000 page faults).
 """
 
 from __future__ import annotations
@@ -68,6 +71,13 @@ def without_cycle_collection() -> Iterator[None]:
         yield
     finally:
         if was:
+            if not gc.get_freeze_count():
+                # What was made inside joins the oldest generation, as if it had survived
+                # collections: else the youngest holds all of it, and the first allocation
+                # after gc.enable() walks it (0.09-0.12 s as a course compile's command
+                # returned).
+                gc.freeze()
+                gc.unfreeze()
             gc.enable()
 
 

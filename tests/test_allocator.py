@@ -74,6 +74,23 @@ def test_the_cycle_collector_is_off_inside_and_as_it_was_after() -> None:
         gc.enable()
 
 
+def test_what_is_made_inside_joins_the_oldest_generation() -> None:
+    # Not the youngest, which the first allocation after gc.enable() would walk whole.
+    gc.collect()
+    with without_cycle_collection():
+        made = [[k] for k in range(5000)]
+    assert gc.isenabled() and gc.get_freeze_count() == 0
+    assert gc.get_count()[0] < gc.get_threshold()[0]
+    assert not any(o is made for o in gc.get_objects(generation=0))
+    assert any(o is made for o in gc.get_objects(generation=2))
+    # The cycles made inside are still collected, with the oldest generation.
+    with without_cycle_collection():
+        cycle: list[object] = []
+        cycle.append(cycle)
+    del cycle
+    assert gc.collect() >= 1
+
+
 def test_quadc_compile_runs_without_the_cycle_collector_and_gives_it_back(
     tmp_path, monkeypatch
 ) -> None:
