@@ -13,14 +13,16 @@ is that the heap does not shrink before the process ends, which a command that e
 its work is done does not mind; the library itself never calls it.
 
 :func:`without_cycle_collection` keeps Python's cyclic garbage collector off while
-``quadc compile`` runs (and in the processes it forks): a compile makes its objects to keep
-them to its end, and the cycles it leaves are few (2,915 objects on course, of ~100,000
-alive). Each full collection walks all that live (0.07-0.09 s on course), and such
-collections came while the time-law process was behind the planner and while its result
-came back, where the user waits for them. What has no cycle is still freed at once. When
+``quadc compile`` and ``quadc check`` run (and in the processes they fork): a compile makes
+its objects to keep them to its end, and the cycles it leaves are few (2,915 objects on
+course, of ~100,000 alive; a check of course's table 1,794 of 85,000). Each full
+collection walks all that live (0.07-0.09 s on course), and such collections came while the
+time-law process was behind the planner and while its result came back, where the user
+waits for them. What has no cycle is still freed at once. When
 the collector is switched back on, what was made meanwhile joins its oldest generation:
 left in the youngest, it was all walked at the first allocation after (0.09-0.12 s as a
-course compile's command returned, 14,000 page faults).
+course compile's command returned, 14,000 page faults). ``quadc check`` of course's table
+spent 0.23-0.29 s in 272 collections; with the collector off, 0.01 s.
 """
 
 from __future__ import annotations

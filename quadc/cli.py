@@ -409,6 +409,7 @@ def simulate_command(
 )
 @json_option
 @library_errors
+@without_cycle_collection()
 def check_command(table: str, mission_file: str, as_json: bool) -> None:
     """Check TABLE (.csv or .mcap) for feasibility on MISSION's terrain.
 

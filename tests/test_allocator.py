@@ -13,6 +13,7 @@ from pathlib import Path
 import pytest
 from click.testing import CliRunner
 
+import quadc.check
 import quadc.compiler
 from quadc.allocator import without_cycle_collection
 from quadc.cli import main
@@ -91,7 +92,7 @@ def test_what_is_made_inside_joins_the_oldest_generation() -> None:
     assert gc.collect() >= 1
 
 
-def test_quadc_compile_runs_without_the_cycle_collector_and_gives_it_back(
+def test_quadc_compile_and_check_run_without_the_cycle_collector_and_give_it_back(
     tmp_path, monkeypatch
 ) -> None:
     seen = []
@@ -104,6 +105,20 @@ def test_quadc_compile_runs_without_the_cycle_collector_and_gives_it_back(
     monkeypatch.setattr(quadc.compiler, "compile_mission", compile_mission)
     gap = str(Path(__file__).resolve().parent.parent / "missions" / "gap.yaml")
     result = CliRunner().invoke(main, ["compile", gap, "-o", str(tmp_path)])
+    assert result.exit_code == 0, result.output
+    assert seen == [False]
+    assert gc.isenabled()
+    # And quadc check, on the table it wrote.
+    seen.clear()
+    real_checks = quadc.check.run_checks
+
+    def run_checks(*args, **kwargs):
+        seen.append(gc.isenabled())
+        return real_checks(*args, **kwargs)
+
+    monkeypatch.setattr(quadc.check, "run_checks", run_checks)
+    table = str(tmp_path / "gap.csv")
+    result = CliRunner().invoke(main, ["check", table, "--mission", gap])
     assert result.exit_code == 0, result.output
     assert seen == [False]
     assert gc.isenabled()
