@@ -165,7 +165,7 @@ class McapFile:
         for channel_id in dict.fromkeys(channel_ids):
             count = int(np.count_nonzero(ids == channel_id))
             self._message_counts[channel_id] = self._message_counts.get(channel_id, 0) + count
-        sizes = np.fromiter((31 + len(d) for d in data), dtype=np.int64, count=len(data))
+        sizes = np.fromiter(map(len, data), dtype=np.int64, count=len(data)) + 31
         ends = np.cumsum(sizes)  # bytes of messages [0, k] together
         begin = 0
         while begin < len(data):
