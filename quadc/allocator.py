@@ -18,11 +18,11 @@ its objects to keep them to its end, and the cycles it leaves are few (2,915 obj
 course, of ~100,000 alive; a check of course's table 1,794 of 85,000). Each full
 collection walks all that live (0.07-0.09 s on course), and such collections came while the
 time-law process was behind the planner and while its result came back, where the user
-waits for them. What has no cycle is still freed at once. When
-the collector is switched back on, what was made meanwhile joins its oldest generation:
-left in the youngest, it was all walked at the first allocation after (0.09-0.12 s as a
-course compile's command returned, 14,000 page faults). ``quadc check`` of course's table
-spent 0.23-0.29 s in 272 collections; with the collector off, 0.01 s.
+waits for them. ``quadc check`` of course's table spent 0.23-0.29 s in 272 collections;
+with the collector off, 0.01 s. What has no cycle is still freed at once. When the collector
+is switched back on, what was made meanwhile joins its oldest generation: left in the
+youngest, it was all walked at the first allocation after (0.09-0.12 s as a course
+compile's command returned, 14,000 page faults).
 """
 
 from __future__ import annotations
@@ -73,11 +73,8 @@ def without_cycle_collection() -> Iterator[None]:
         yield
     finally:
         if was:
-            if not gc.get_freeze_count():
-                # What was made inside joins the oldest generation, as if it had survived
-                # collections: else the youngest holds all of it, and the first allocation
-                # after gc.enable() walks it (0.09-0.12 s as a course compile's command
-                # returned).
+            if not gc.get_freeze_count():  # nobody else's frozen objects to thaw
+                # What was made inside joins the oldest generation (the module's docstring).
                 gc.freeze()
                 gc.unfreeze()
             gc.enable()

@@ -317,9 +317,9 @@ class TimeLaw:
 
     With ``checks``, the checks' costliest per-sample quantities (:data:`quadc.check.
     PER_SAMPLE`) are computed too, CHECK_BATCH rows at a time (:meth:`idle`), and
-    :meth:`finish` gives them for the whole table, for the check (:func:`~quadc.check.report`); the
-    rows of the first and the last piece (which hold the rests) and of any piece timed again
-    are computed at the end.
+    :meth:`finish` gives them for the whole table, for the check
+    (:func:`~quadc.check.report`); the rows of the first and the last piece (which hold the
+    rests) and of any piece timed again are computed at the end.
     """
 
     def __init__(

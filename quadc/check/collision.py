@@ -404,8 +404,9 @@ def _gather(placements: Sequence[Placement], at: np.ndarray, rows: np.ndarray) -
     origin = np.empty((rows.shape[0], 3))
     for g in np.unique(at).tolist():
         mine = np.flatnonzero(at == g)
-        rotation[mine] = placements[g].rotation[rows[mine]]
-        origin[mine] = placements[g].origin[rows[mine]]
+        taken = placements[g].rows(rows[mine])
+        rotation[mine] = taken.rotation
+        origin[mine] = taken.origin
     return Placement(rotation, origin)
 
 

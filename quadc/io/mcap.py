@@ -662,9 +662,6 @@ def mcap_bytes(traj: Trajectory, robot: Robot) -> bytes:
     )
 
     stamp_array = np.array(stamps, dtype=np.int64)
-    frames = [(ODOM_FRAME, BASE_FRAME)] + [
-        (p, c) for p, c, _ in _moving_transforms(robot, traj.joints[:0])
-    ]
     texts = _state_texts(traj)
     # Per sample: its joint state, its transforms, its state, in that order; encoded
     # BLOCK_SAMPLES at a time, so that what is made is compressed before more is (the same
@@ -677,6 +674,7 @@ def mcap_bytes(traj: Trajectory, robot: Robot) -> bytes:
             stamp_array[block], traj.joints[block], velocity[block]
         )
         moving = _moving_transforms(robot, traj.joints[block])
+        frames = [(ODOM_FRAME, BASE_FRAME)] + [(p, c) for p, c, _ in moving]
         poses = np.stack([odom_to_base[block]] + [pose for _, _, pose in moving], axis=1)
         tfs = _tf_messages(stamp_array[block], frames, poses)
         states = _string_messages(texts[block])
