@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 import stat
+from pathlib import Path
 
 import pytest
 
@@ -70,3 +71,27 @@ def test_a_folder_that_cannot_be_made_is_named(tmp_path):
     with pytest.raises(InputError, match=r"cannot make folder .*file/sub: Not a directory"):
         Staging([tmp_path / "file" / "sub" / "a.csv"]).__enter__()
     assert [p.name for p in tmp_path.iterdir()] == ["file"]
+
+
+def test_a_folder_made_meanwhile_by_another_process_is_used_and_left(tmp_path, monkeypatch):
+    """Two compiles into folders of one new parent: the parent, missing when one looked, was
+    made by the other before its own mkdir. It was refused ("File exists")."""
+    parent = tmp_path / "runs"
+    real_mkdir = Path.mkdir
+
+    def raced(self, *args, **kwargs):
+        if self == parent:
+            real_mkdir(self)  # the other process wins
+        return real_mkdir(self, *args, **kwargs)
+
+    monkeypatch.setattr(Path, "mkdir", raced)
+    target = parent / "one" / "a.csv"
+    with Staging([target]) as staging:
+        fill(staging.temporary[target], b"x")
+    assert not target.exists()  # not committed: what it made is removed, the parent stays
+    assert [p.name for p in tmp_path.iterdir()] == ["runs"]
+    assert list(parent.iterdir()) == []
+    with Staging([target]) as staging:
+        fill(staging.temporary[target], b"x")
+        staging.commit()
+    assert target.read_bytes() == b"x"

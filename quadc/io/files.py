@@ -122,7 +122,12 @@ class Staging:
         missing = [f for f in (folder, *folder.parents) if not f.exists()][::-1]
         try:
             for f in missing:
-                f.mkdir()
+                try:
+                    f.mkdir()
+                except FileExistsError:
+                    if not f.is_dir():
+                        raise
+                    continue  # made meanwhile by another process: it is not ours to remove
                 self._made.append(f)
         except OSError as err:
             raise InputError(f"{target}: cannot make folder {f}: {err.strerror}") from err
