@@ -25,6 +25,7 @@ from quadc.robot import LEGS
 from quadc.summary import configuration_sequence
 from quadc.terrain import Terrain
 from tests.missions import REFERENCE, compiled
+from tests.test_capability_property import course_text
 
 
 def test_there_are_reference_missions():
@@ -531,6 +532,23 @@ def test_a_low_doorsill_is_stepped_off_with_the_knees_forward_and_a_sand_case_is
     )
     sequence = configuration_sequence(compile_mission(parse_mission(sand, "sand.yaml")).trajectory)
     assert sequence == ["backward_standing"], sequence
+
+
+#: Two steps of 0.125 m down, then a 0.219 m gap (from the property test's random draws):
+#: knees forward, the body shift before LF's swing over the gap lowered the body 2.8 cm, and
+#: RH's thigh, a stance leg flexed 0.80 rad, came 0.3 mm into its wheel; the compiler refused
+#: its own table. A body shift held only legs flexed past 1 rad against the body; it now
+#: holds every leg, and raises the body where one would meet it.
+STEPS_DOWN_THEN_A_GAP = course_text(
+    ["{type: stairs, steps: 2, rise: -0.125, run: 0.281}", "{type: gap, width: 0.219}"]
+)
+
+
+def test_a_body_shift_keeps_every_leg_clear_of_the_body():
+    result = compile_mission(parse_mission(STEPS_DOWN_THEN_A_GAP, "property.yaml"))
+    assert result.report.ok, [v.message for v in result.report.violations[:5]]
+    assert result.report.summary["min_self_clearance"] > 0.0
+    assert "forward_standing" in configuration_sequence(result.trajectory)
 
 
 #: A gap, then a 0.076 m case of 0.04 m stones. Crawling off the case, both sprawled front

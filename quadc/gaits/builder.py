@@ -99,16 +99,13 @@ BODY_TERRAIN_FLOOR = 0.005
 #: up steep stairs, the front feet on a landing and a hind foot three treads down, the CoM
 #: carried forward brings the hind wheels into the riser ahead of them.
 BODY_SHIFT_BACK = 0.03
-#: How much higher a body shift puts the body when a leg folded under it would meet it [m],
-#: and how many times: down steep stairs Rule 2 lowers the body with the front feet, and a
-#: hind leg still on the tread above folds its thigh into the body's box (RH, 0.7 mm, four
-#: steps of 0.158/0.276 m).
+#: How much higher a body shift puts the body when a leg would meet it [m], and how many
+#: times: down steep stairs Rule 2 lowers the body with the front feet, and a hind leg still
+#: on the tread above folds its thigh into the body's box (RH, 0.7 mm, four steps of
+#: 0.158/0.276 m); knees forward, a shift lowered 2.8 cm for a swing over a gap brought RH's
+#: thigh onto its wheel (0.3 mm, two steps of 0.125 m down, then a 0.219 m gap).
 BODY_RAISE = 0.01
 BODY_RAISES = 6
-#: Hip flexion beyond which a thigh may reach the body's box [rad] (the standard postures
-#: stand at 0.75 rad; RH met the box at 1.78 rad): only such legs are held against the body
-#: along a body shift.
-FOLDED_HFE = 1.0
 #: Least gap a swinging foot keeps to the terrain between lifting off and coming down [m]:
 #: the checker's contact tolerance (2 mm) and as much again.
 FREE_FOOT_CLEARANCE = 0.004
@@ -1013,7 +1010,7 @@ class GaitBuilder:
             landing: where the lifted feet will land (4, 3), so that the body is low enough
                 for them too.
             raised: how many times the body has been raised by BODY_RAISE because a leg
-                folded under it met it (down steep stairs, a hind leg on the tread above).
+                met it (down steep stairs, a hind leg on the tread above).
             preview: builds, cheaply, the pieces ``motion`` most often builds (a swing's
                 plain curve, without the search for one that clears the terrain): where the
                 CoM would leave the margin along them, the shift goes deeper into the
@@ -1106,16 +1103,14 @@ class GaitBuilder:
                 f"{', '.join(LEGS[k] for k in lifted)} is lifted",
             )
         # The shift moves every leg (a straight body move: a leg folds or unfolds steadily
-        # along it, so a few samples find it); after it only the lifted legs move, and a
-        # swing holds itself clear of the body. The check behind the planner sees the rest.
+        # along it, so a few samples find it), each held against the body's box and wheels;
+        # after it only the lifted legs move, and a swing holds itself clear of the body.
         chosen = best[1][0]
-        ends = np.abs(np.stack([chosen.start.solve(self.robot), chosen.end.solve(self.robot)]))
-        folded = [k for k in range(4) if ends[:, 3 * k + 1].max() > FOLDED_HFE]
-        if folded and self.body_clearance(chosen, folded, _SHIFT_SELF) < SELF_CLEARANCE:
+        if self.body_clearance(chosen, range(4), _SHIFT_SELF) < SELF_CLEARANCE:
             if raised >= BODY_RAISES:
                 raise GaitError(
                     where,
-                    f"a leg folded under the body would meet it while "
+                    f"a leg would meet the body while "
                     f"{', '.join(LEGS[k] for k in lifted)} is lifted, however high the body",
                 )
             self.shift_for(
