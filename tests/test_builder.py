@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from quadc.compiler import initial_stance
-from quadc.gaits.builder import GaitBuilder, _region_distances
+from quadc.gaits.builder import BODY_RAISE, BODY_RAISES, GaitBuilder, GaitError, _region_distances
 from quadc.mission import parse_mission
 from quadc.terrain import Terrain
 from tests.tables import packaged_robot
@@ -699,3 +699,26 @@ def test_a_preview_like_the_motion_skips_building_it_where_it_falls_short_and_sh
     quick, built_quick = _first_step_shift(_builder_on(_FLAT), preview=True)
     assert np.array_equal(plain, quick)
     assert built_plain >= 2 and built_quick == built_plain - 1
+
+
+def test_a_shift_bringing_a_leg_onto_the_body_raises_it_then_names_the_leg(monkeypatch):
+    """Every leg is held against the body's box and wheels along a body shift (a stance leg
+    knees forward met its wheel, RH's thigh 0.3 mm into it, with legs flexed less than 1 rad
+    not held): where one would meet it, the shift is planned again BODY_RAISE higher, and
+    after BODY_RAISES the error names that leg."""
+    real = GaitBuilder.body_clearance
+    heights: list[float] = []
+
+    def clearance(self, piece, legs, sigma=None):
+        legs = list(legs)
+        if 3 in legs:  # RH, a support leg of LH's swing, would meet the body
+            if len(legs) == 4:
+                heights.append(float(piece.end.base[2]))
+            return -0.001
+        return real(self, piece, legs) if sigma is None else real(self, piece, legs, sigma)
+
+    monkeypatch.setattr(GaitBuilder, "body_clearance", clearance)
+    with pytest.raises(GaitError, match=r"the thigh or shank of RH would meet the body .*LH is"):
+        _first_step_shift(_builder_on(_FLAT), preview=True)
+    assert len(heights) == BODY_RAISES + 1
+    assert np.allclose(np.diff(heights), BODY_RAISE, atol=1e-9)

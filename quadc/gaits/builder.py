@@ -1108,10 +1108,16 @@ class GaitBuilder:
         chosen = best[1][0]
         if self.body_clearance(chosen, range(4), _SHIFT_SELF) < SELF_CLEARANCE:
             if raised >= BODY_RAISES:
+                legs = [
+                    LEGS[k]
+                    for k in range(4)
+                    if self.body_clearance(chosen, [k], _SHIFT_SELF) < SELF_CLEARANCE
+                ]
                 raise GaitError(
                     where,
-                    f"a leg would meet the body while "
-                    f"{', '.join(LEGS[k] for k in lifted)} is lifted, however high the body",
+                    f"the thigh or shank of {' and '.join(legs)} would meet the body (its box "
+                    f"or a wheel) while {', '.join(LEGS[k] for k in lifted)} is lifted, however "
+                    "high the body",
                 )
             self.shift_for(
                 lifted,
