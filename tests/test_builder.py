@@ -709,13 +709,13 @@ def test_a_shift_bringing_a_leg_onto_the_body_raises_it_then_names_the_leg(monke
     real = GaitBuilder.body_clearance
     heights: list[float] = []
 
-    def clearance(self, piece, legs, sigma=None):
+    def clearance(self, piece, legs, *sigma):
         legs = list(legs)
         if 3 in legs:  # RH, a support leg of LH's swing, would meet the body
             if len(legs) == 4:
                 heights.append(float(piece.end.base[2]))
             return -0.001
-        return real(self, piece, legs) if sigma is None else real(self, piece, legs, sigma)
+        return real(self, piece, legs, *sigma)
 
     monkeypatch.setattr(GaitBuilder, "body_clearance", clearance)
     with pytest.raises(GaitError, match=r"the thigh or shank of RH would meet the body .*LH is"):
